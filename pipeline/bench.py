@@ -14,7 +14,7 @@ from pathlib import Path
 
 from stages.common.parquet_io import read_table
 from stages.push.camera import CameraParams
-from stages.push.experts import ExpertPredictor
+from stages.push.experts import ExpertPredictor, bandwidth_likelihoods
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
 from stages.push.plans import TRIAL_SECONDS
@@ -90,6 +90,16 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
     return rows
 
 
+def bench_kde_bandwidth(bandwidth_trials: int = 90, from_dir: Path | None = None,
+                        object: str = "polyflap") -> list[dict]:
+    """Held-out log-likelihood of the experts' fixed bandwidths against ×0.5 and ×2 (grouped 5-fold)."""
+    with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
+        tables = Path(from_dir) / "tables" if from_dir else _simulated_tables(Path(scratch), bandwidth_trials, object)
+        trials = load_trials(read_table(tables / "push_steps.parquet", "push_steps"),
+                             read_table(tables / "trials.parquet", "trials"))
+    return bandwidth_likelihoods(trials)
+
+
 def _simulated_tables(folder: Path, count: int, object: str) -> Path:
     """Simulate `count` pushes in two processes and extract their tables under `folder`."""
     halves = [list(range(0, count, 2)), list(range(1, count, 2))]
@@ -104,7 +114,7 @@ def _simulate_into(folder: Path, trials: list[int], object: str) -> None:
                    world=asdict(WorldParams()), noise=asdict(NoiseParams()))
 
 
-BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe}
+BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe, "kde-bandwidth": bench_kde_bandwidth}
 
 
 def print_rows(name: str, rows: list[dict]) -> None:

@@ -65,7 +65,9 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--trials", type=int, default=8, help="push-sim: trials without camera per worker")
     bench.add_argument("--camera-trials", type=int, default=1, help="push-sim: trials with camera per worker")
     bench.add_argument("--poe-trials", type=int, default=900, help="push-poe: training pushes to simulate")
-    bench.add_argument("--from", dest="from_dir", type=Path, help="push-poe: learn from this run's tables instead")
+    bench.add_argument("--bandwidth-trials", type=int, default=90, help="kde-bandwidth: pushes to simulate")
+    bench.add_argument("--from", dest="from_dir", type=Path,
+                       help="push-poe, kde-bandwidth: learn from this run's tables instead")
     bench.set_defaults(handler=_bench)
 
     serve = verbs.add_parser("serve", help="serve a flow as a Prefect deployment on a cron schedule")
@@ -163,7 +165,8 @@ def _bench(args) -> int:
     if args.from_dir is not None and not (args.from_dir / "tables" / "push_steps.parquet").is_file():
         raise InputError("no tables/push_steps.parquet", source=args.from_dir, field="--from")
     options = {"push-sim": dict(trials=args.trials, camera_trials=args.camera_trials),
-               "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir)}
+               "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir),
+               "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir)}
     for name in [args.name] if args.name else list(BENCHMARKS):
         print_rows(name, BENCHMARKS[name](**options[name]))
     return 0

@@ -52,9 +52,9 @@ def _assemble(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
     return T
 
 
-def _rotation_of(matrices: np.ndarray) -> Rotation:
+def _rotation_of(matrices: np.ndarray, assume_valid: bool = False) -> Rotation:
     """Wraps a ``(..., 3, 3)`` stack; flattened because older scipy is 1-D only."""
-    return Rotation.from_matrix(matrices.reshape(-1, 3, 3))
+    return Rotation.from_matrix(matrices.reshape(-1, 3, 3), assume_valid=assume_valid)
 
 
 def identity(batch_shape: int | tuple[int, ...] = ()) -> np.ndarray:
@@ -91,22 +91,33 @@ def from_euler6(v: ArrayLike) -> np.ndarray:
     """Builds transforms from ``(..., 6)`` vectors ``(roll, pitch, yaw, x, y, z)``.
 
     Angles [rad] are extrinsic ``"xyz"``: ``R = Rz(yaw) Ry(pitch) Rx(roll)``;
-    ``(x, y, z)`` [m] is the translation.
+    ``(x, y, z)`` [m] is the translation. Written out in closed form rather than through
+    `Rotation.from_euler`, whose per-call cost is several times that of the arithmetic on the
+    small batches the product of experts converts at every optimiser generation.
     """
     v = _as_array(v, (6,), "v")
-    rotation = Rotation.from_euler(_EULER_SEQ, v[..., :3].reshape(-1, 3)).as_matrix()
-    return _assemble(rotation.reshape(*v.shape[:-1], 3, 3), v[..., 3:])
+    (cx, cy, cz), (sx, sy, sz) = np.cos(np.moveaxis(v[..., :3], -1, 0)), np.sin(np.moveaxis(v[..., :3], -1, 0))
+    T = np.zeros((*v.shape[:-1], 4, 4))
+    T[..., 0, 0], T[..., 0, 1], T[..., 0, 2] = cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx
+    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2] = sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx
+    T[..., 2, 0], T[..., 2, 1], T[..., 2, 2] = -sy, cy * sx, cy * cx
+    T[..., :3, 3], T[..., 3, 3] = v[..., 3:], 1.0
+    return T
 
 
-def to_euler6(T: ArrayLike) -> np.ndarray:
+def to_euler6(T: ArrayLike, assume_valid: bool = False) -> np.ndarray:
     """Returns ``(..., 6)`` vectors ``(roll, pitch, yaw, x, y, z)``, inverse of `from_euler6`.
 
     Roll and yaw lie in ``[-pi, pi]``, pitch in ``[-pi/2, pi/2]``. At
     pitch = +-pi/2 (gimbal lock) roll and yaw are not unique; scipy picks one
     solution and warns.
+
+    Args:
+        assume_valid: the rotation parts are known to be orthonormal (e.g. products of
+            rotations), so scipy skips re-orthonormalising them: several times faster.
     """
     T = _as_transform(T)
-    angles = _rotation_of(T[..., :3, :3]).as_euler(_EULER_SEQ)
+    angles = _rotation_of(T[..., :3, :3], assume_valid).as_euler(_EULER_SEQ)
     return np.concatenate([angles.reshape(*T.shape[:-2], 3), T[..., :3, 3]], axis=-1)
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from stages.common import se3
 from stages.push import frames
-from stages.push.kde_expert import ConditionalKDE
+from stages.push.kde_expert import Conditioned, ConditionalKDE, concatenate, log_density
 from stages.push.objects import ObjectModel
 from stages.push.predictor import PushPredictor
 from stages.push.product_of_experts import DEFAULT_MAXITER, DEFAULT_POPSIZE, bounds_around, maximise_product
@@ -99,35 +99,63 @@ class ExpertPredictor(PushPredictor):
     def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
         T = np.asarray(T_world_object)[None]
         experts = self.experts_
-        conditioned = {"global": experts["global"].condition(
-            frames.global_features(T, finger[None], finger_next[None], yaw)[0])}
-        attached = []  # frames rigidly attached to B whose motion an expert judges, with its conditioning
+        global_ = experts["global"].condition(frames.global_features(T, finger[None], finger_next[None], yaw)[0])
+        # Frames rigidly attached to B whose motion an expert judges, with its conditionals.
+        attached: list[tuple[np.ndarray, Conditioned]] = []
         if "local" in experts:
             T_B_Bl, gap = frames.contact_frames(model, T, finger[None], self.finger_radius)
-            attached.append(("local", T_B_Bl[0], experts["local"].condition(
-                frames.local_features(T_B_Bl, gap, T, finger[None], finger_next[None])[0])))
+            attached.append((T_B_Bl, experts["local"].condition(
+                frames.local_features(T_B_Bl, gap, T, finger[None], finger_next[None]))))
         if "shape" in experts:
             T_B_S = frames.shape_frames(model)
-            for T_B_Sk, x in zip(T_B_S, frames.shape_features(T, T_B_S)[0]):
-                attached.append(("shape", T_B_Sk, experts["shape"].condition(x)))
-        T_B_X = np.stack([frame for _, frame, _ in attached]) if attached else np.zeros((0, 4, 4))
+            attached.append((T_B_S, experts["shape"].condition(frames.shape_features(T, T_B_S)[0])))
+        T_B_X = np.concatenate([frame for frame, _ in attached]) if attached else np.zeros((0, 4, 4))
+        T_X_B = se3.inverse(T_B_X)
+        # Every expert of the step in one stack: one density evaluation per generation.
+        everyone = concatenate([global_] + [c for _, c in attached])
 
-        def global_log(candidates: np.ndarray) -> np.ndarray:
-            return experts["global"].log_density(conditioned["global"], candidates)
+        def log_product(candidates: np.ndarray) -> np.ndarray:
+            motions = frames.motion_in_frames(se3.from_euler6(candidates)[:, None], T_B_X[None], T_X_B[None])
+            in_frames = np.concatenate([candidates[None], np.moveaxis(se3.to_euler6(motions, assume_valid=True), 1, 0)])
+            return log_density(everyone, in_frames).sum(axis=0)
 
-        def attached_log(candidates: np.ndarray) -> np.ndarray:
-            motions = frames.motion_in_frames(se3.from_euler6(candidates)[:, None], T_B_X[None])
-            in_frames = se3.to_euler6(motions)
-            return sum(experts[name].log_density(c, in_frames[:, k]) for k, (name, _, c) in enumerate(attached))
-
-        log_densities = [global_log] + ([attached_log] if attached else [])
         # Every expert's neighbours, seen as object motions, bound the search and seed it.
-        outcomes = [conditioned["global"].outcomes]
-        for (name, frame, c) in attached:
-            back = frame @ se3.from_euler6(c.outcomes) @ se3.inverse(frame)
-            outcomes.append(se3.to_euler6(back))
-        guesses = [experts["global"].mode(conditioned["global"])] + \
-                  [outcome[0] for outcome in outcomes[1:]]
-        best, _ = maximise_product(log_densities, bounds_around(outcomes, MOTION_BANDWIDTH), np.stack(guesses),
+        outcomes = [global_.outcomes]
+        for frame, c in attached:  # (frames, k, 6) neighbour motions in each frame, back in B
+            in_frames = se3.from_euler6(c.outcomes.reshape(len(frame), -1, 6))
+            outcomes.extend(se3.to_euler6(frame[:, None] @ in_frames @ se3.inverse(frame)[:, None]))
+        guesses = [experts["global"].mode(global_)] + [outcome[0] for outcome in outcomes[1:]]
+        best, _ = maximise_product([log_product], bounds_around(outcomes, MOTION_BANDWIDTH), np.stack(guesses),
                                    rng=self._rng, popsize=self.popsize, maxiter=self.maxiter)
         return T_world_object @ se3.from_euler6(best)
+
+
+def bandwidth_likelihoods(trials: list[PushTrial], scales=(0.5, 1.0, 2.0), finger_radius: float = 0.01,
+                          folds: int = 5) -> list[dict]:
+    """Held-out log-likelihood of each expert's one-step motions, the bandwidths scaled.
+
+    The check that the fixed bandwidths are sound: scikit-learn's `GridSearchCV` over scale
+    factors of the outcome and the conditioning bandwidths, folds grouped by trial (the steps of
+    one push are not independent). One row per expert and pair of scales, mean and spread over
+    folds of the mean log density per step [nats].
+    """
+    from sklearn.model_selection import GridSearchCV, GroupKFold
+
+    samples = [training_samples(trial, finger_radius) for trial in trials]
+    bandwidths = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
+    rows = []
+    for name, x_bandwidth in bandwidths.items():
+        X = np.concatenate([s[name][0] for s in samples])
+        Y = np.concatenate([s[name][1] for s in samples])
+        groups = np.concatenate([np.full(len(s[name][0]), i) for i, s in enumerate(samples)])
+        pairs = [(y, x) for y in scales for x in scales]
+        grid = [{"y_bandwidth": [tuple(np.multiply(MOTION_BANDWIDTH, y))],
+                 "x_bandwidth": [tuple(np.multiply(x_bandwidth, x))]} for y, x in pairs]
+        search = GridSearchCV(ConditionalKDE(), grid, cv=GroupKFold(min(folds, len(trials)))).fit(X, Y, groups=groups)
+        scores = search.cv_results_
+        for i, (y, x) in enumerate(pairs):
+            rows.append({"expert": name, "samples": len(X), "outcome scale": y, "conditioning scale": x,
+                         "log-lik per step": float(scores["mean_test_score"][i]),
+                         "sd over folds": float(scores["std_test_score"][i]),
+                         "best": bool(scores["rank_test_score"][i] == 1)})
+    return rows

@@ -188,14 +188,15 @@ def shape_features(T_world_object: np.ndarray, T_B_S: np.ndarray) -> np.ndarray:
     return ground_features(T_world_S)
 
 
-def motion_in_frames(T_body: np.ndarray, T_B_X: np.ndarray) -> np.ndarray:
+def motion_in_frames(T_body: np.ndarray, T_B_X: np.ndarray, T_X_B: np.ndarray | None = None) -> np.ndarray:
     """An object motion in B's body frame seen in frames X rigidly attached to B (Eqs. 8b, 12).
 
     Args:
         T_body: (..., 4, 4) body-frame motions T^{B_t,B_{t+1}}.
         T_B_X: (..., 4, 4) the frames' poses in B (broadcast against T_body).
+        T_X_B: their inverses, if already known (the optimiser maps many candidates per step).
 
     Returns:
         (..., 4, 4) the motions T^{X_t,X_{t+1}} = (T^{B,X})^{-1} T^{B_t,B_{t+1}} T^{B,X}.
     """
-    return se3.inverse(T_B_X) @ T_body @ T_B_X
+    return (se3.inverse(T_B_X) if T_X_B is None else T_X_B) @ T_body @ T_B_X

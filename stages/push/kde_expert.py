@@ -45,18 +45,79 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
 class Conditioned(NamedTuple):
     """A conditional density p(y | x) for one fixed ``x``: a weighted set of kernels.
 
+    It carries its expert's outcome kernel, so conditionals of different experts can be
+    `concatenate`d and judged in one `log_density` call: the product of experts evaluates
+    every expert of a step at once, at every optimiser generation.
+
     Attributes:
-        outcomes: ``(k, d_y)`` outcomes ``y_i`` of the neighbours of ``x``.
-        log_weights: ``(k,)`` log of their normalised weights ``w_i(x)``.
+        outcomes: ``(..., k, d_y)`` outcomes ``y_i`` of the neighbours of ``x`` (leading axes:
+            a stack of conditionals).
+        log_weights: ``(..., k)`` log of their normalised weights ``w_i(x)``.
+        half_precision: ``(..., d_y)`` 1 / (2 bandwidth²) of the outcome kernel.
+        log_norm: ``(...)`` log normaliser of one outcome kernel.
+        log_floor: ``(...)`` the floor of the log density (see ``floor_distance``).
+        angle_dims: outcome dimensions that are angles.
     """
 
     outcomes: np.ndarray
     log_weights: np.ndarray
+    half_precision: np.ndarray
+    log_norm: np.ndarray
+    log_floor: np.ndarray
+    angle_dims: tuple[int, ...]
 
     @property
     def weights(self) -> np.ndarray:
-        """``(k,)`` normalised neighbour weights, summing to 1."""
+        """``(..., k)`` normalised neighbour weights, summing to 1."""
         return np.exp(self.log_weights)
+
+
+def concatenate(conditioned: list[Conditioned]) -> Conditioned:
+    """One stack of conditionals (each a single one or a stack) with the same neighbour count
+    and angle dimensions, possibly of different experts."""
+    if len({c.outcomes.shape[-2:] for c in conditioned}) > 1 or len({c.angle_dims for c in conditioned}) > 1:
+        raise ValueError("conditionals to concatenate need the same neighbour count, outcome size and angles")
+
+    def join(field: str, tail: int) -> np.ndarray:
+        parts = [getattr(c, field) for c in conditioned]
+        return np.concatenate([part.reshape(-1, *part.shape[part.ndim - tail:]) for part in parts])
+
+    # Built dimension-major, so that log_density's dimension-major view of it is contiguous.
+    outcomes = np.moveaxis(np.ascontiguousarray(np.moveaxis(join("outcomes", 2), -1, 0)), 0, -1)
+    return Conditioned(outcomes, join("log_weights", 1), join("half_precision", 1), join("log_norm", 0),
+                       join("log_floor", 0), conditioned[0].angle_dims)
+
+
+def log_density(conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray:
+    """Log conditional densities of many candidate outcomes at once, floored.
+
+    Args:
+        conditioned: one conditional, or a stack of K.
+        Y_candidates: ``(P, d_y)`` candidate outcomes; ``(K, P, d_y)`` for a stack, row k
+            judged by conditional k.
+
+    Returns:
+        ``(P,)`` (or ``(K, P)``) log densities.
+    """
+    Y_candidates = np.asarray(Y_candidates, dtype=np.float64)
+    batch, d_y = conditioned.log_weights.shape[:-1], conditioned.outcomes.shape[-1]
+    if Y_candidates.shape[:-2] != batch or Y_candidates.shape[-1] != d_y or Y_candidates.ndim < 2:
+        raise ValueError(f"Y_candidates must have shape {(*batch, 'P', d_y)}, got {Y_candidates.shape}")
+    # Dimension-major (d_y, ..., P, k) blocks: numpy reduces and broadcasts over a long
+    # contiguous trailing axis far faster than over a trailing axis of length 6.
+    candidates_t = np.ascontiguousarray(np.moveaxis(Y_candidates, -1, 0))
+    outcomes_t = np.moveaxis(conditioned.outcomes, -1, 0)
+    diff = candidates_t[..., :, None] - outcomes_t[..., None, :]
+    angles = list(conditioned.angle_dims)
+    # Differences of angles within ±pi/2 (every per-step motion) need no wrapping.
+    if np.abs(candidates_t[angles]).max(initial=0.0) >= np.pi / 2 or \
+            np.abs(outcomes_t[angles]).max(initial=0.0) >= np.pi / 2:
+        diff[angles] = wrap_angle(diff[angles])
+    diff *= diff
+    diff *= np.moveaxis(conditioned.half_precision, -1, 0)[..., None, None]
+    log_terms = conditioned.log_weights[..., None, :] - diff.sum(axis=0)
+    log_p = _logsumexp_last(log_terms) + conditioned.log_norm[..., None]
+    return np.maximum(log_p, conditioned.log_floor[..., None])
 
 
 class ConditionalKDE(BaseEstimator):
@@ -129,40 +190,40 @@ class ConditionalKDE(BaseEstimator):
         still gets well-defined weights (its nearest neighbours dominate) instead of 0/0.
 
         Args:
-            x: ``(d,)`` conditioning vector.
+            x: ``(d,)`` conditioning vector, or ``(M, d)`` for a stack of M conditionals.
         """
         x = np.asarray(x, dtype=np.float64)
-        if x.shape != (self.n_features_in_,):
-            raise ValueError(f"x must have shape ({self.n_features_in_},), got {x.shape}")
+        if x.shape[-1:] != (self.n_features_in_,) or x.ndim > 2:
+            raise ValueError(f"x must have shape ({self.n_features_in_},) or (M, {self.n_features_in_}), "
+                             f"got {x.shape}")
         k = min(self.n_neighbours, len(self.Y_))
-        distance, index = self.tree_.query(x / self.x_bandwidth_, k=k)
-        log_kx = -0.5 * np.atleast_1d(distance) ** 2
-        log_weights = log_kx - _logsumexp_rows(log_kx[None, :])
-        # Column-major, so that log_density's dimension-major view of it is contiguous.
-        outcomes = np.asfortranarray(self.Y_[np.atleast_1d(index)])
-        return Conditioned(outcomes, log_weights)
+        distance, index = self.tree_.query(x / self.x_bandwidth_, k=[*range(1, k + 1)])
+        log_kx = -0.5 * distance**2
+        log_weights = log_kx - _logsumexp_last(log_kx)[..., None]
+        # Built dimension-major, so that log_density's dimension-major view of it is contiguous.
+        outcomes = np.moveaxis(np.ascontiguousarray(np.moveaxis(self.Y_[index], -1, 0)), 0, -1)
+        batch = x.shape[:-1]
+        half_precision = np.broadcast_to(self.half_precision_, (*batch, len(self.half_precision_)))
+        return Conditioned(outcomes, log_weights, half_precision, np.full(batch, self.log_norm_),
+                           np.full(batch, self.log_floor_), tuple(int(d) for d in self.angle_dims_))
+
+    def score(self, X_cond: ArrayLike, Y: ArrayLike) -> float:
+        """Mean log conditional density of held-out pairs, log p(y_j | x_j).
+
+        What scikit-learn's model selection maximises, so `GridSearchCV` can choose bandwidths
+        by held-out likelihood (grouped by trial, since the steps of one push are not
+        independent).
+        """
+        X_cond, Y = _as_2d(X_cond, "X_cond"), _as_2d(Y, "Y")
+        total = 0.0
+        for start in range(0, len(Y), 4096):  # bounded memory: (4096, k, d_y) neighbour outcomes
+            chunk = slice(start, start + 4096)
+            total += self.log_density(self.condition(X_cond[chunk]), Y[chunk, None, :]).sum()
+        return total / len(Y)
 
     def log_density(self, conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray:
-        """Log conditional densities of many candidate outcomes at once.
-
-        Args:
-            conditioned: the result of `condition`.
-            Y_candidates: ``(P, d_y)`` candidate outcomes.
-
-        Returns:
-            ``(P,)`` log densities, floored (see ``floor_distance``).
-        """
-        Y_candidates = _as_2d(Y_candidates, "Y_candidates")
-        # Dimension-major (d_y, P, k) blocks: numpy reduces and broadcasts over a long
-        # contiguous trailing axis far faster than over a trailing axis of length 6.
-        candidates_t = np.ascontiguousarray(Y_candidates.T)
-        diff = candidates_t[:, :, None] - conditioned.outcomes.T[:, None, :]
-        diff[self.angle_dims_] = wrap_angle(diff[self.angle_dims_])
-        diff *= diff
-        diff *= self.half_precision_[:, None, None]
-        log_terms = conditioned.log_weights - diff.sum(axis=0)
-        log_p = _logsumexp_rows(log_terms) + self.log_norm_
-        return np.maximum(log_p, self.log_floor_)
+        """Log conditional densities of many candidate outcomes at once (see `log_density`)."""
+        return log_density(conditioned, Y_candidates)
 
     def mode(self, conditioned: Conditioned) -> np.ndarray:
         """The neighbour outcome of highest conditional density: a cheap initial guess.
@@ -189,14 +250,14 @@ class ConditionalKDE(BaseEstimator):
         return draws
 
 
-def _logsumexp_rows(a: np.ndarray) -> np.ndarray:
-    """``log(sum(exp(a), axis=1))`` for finite ``a``, shifted by the row maxima for stability.
+def _logsumexp_last(a: np.ndarray) -> np.ndarray:
+    """``log(sum(exp(a), axis=-1))`` for finite ``a``, shifted by the maxima for stability.
 
     Hand-rolled because `scipy.special.logsumexp` costs several times more per
     call on the small arrays evaluated at every optimiser generation.
     """
-    row_max = a.max(axis=1)
-    return np.log(np.exp(a - row_max[:, None]).sum(axis=1)) + row_max
+    top = a.max(axis=-1)
+    return np.log(np.exp(a - top[..., None]).sum(axis=-1)) + top
 
 
 def _as_2d(a: ArrayLike, name: str) -> np.ndarray:

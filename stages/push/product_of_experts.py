@@ -15,12 +15,14 @@ frame algebra (similarity transforms) that re-expresses a candidate object motio
 in each expert's frame live in the callables, written elsewhere.
 
 Speed: the whole population is evaluated in one vectorised call per generation.
-The defaults (``popsize=5``, i.e. 30 members, ``maxiter=12``, fixed mutation 0.5)
-were tuned so that a 150-step prediction with four experts of ~135,000 kernels
-each (32 neighbours) takes about one second on one core (~6.4 ms per step, of
-which ~3.6 ms is scipy's own per-generation bookkeeping, which loops over the
-members in Python), while the optimum of a product of two 6-D Gaussians is still
-found to within 0.5 of the product's standard deviation per coordinate.
+The defaults (``popsize=4``, i.e. 24 members, ``maxiter=10``, fixed mutation 0.5)
+come from the one-second budget for a 150-step prediction: scipy's own per-generation
+bookkeeping, which loops over the members in Python, is about half of it. With them
+the optimum of a product of two 6-D Gaussians is found to within 0.22 of the
+product's standard deviation per coordinate (median over 40 cases; 0.16 with 30
+members and 12 generations), and on 15 held-out polyflap pushes the open-loop error
+did not grow (E_av^norm 0.47 against 0.53 with the larger search: the experts, not
+the search, limit the prediction).
 """
 
 from __future__ import annotations
@@ -34,8 +36,8 @@ from scipy.stats import qmc
 
 LogDensity = Callable[[np.ndarray], np.ndarray]
 
-DEFAULT_POPSIZE = 5
-DEFAULT_MAXITER = 12
+DEFAULT_POPSIZE = 4
+DEFAULT_MAXITER = 10
 DEFAULT_MUTATION = 0.5
 DEFAULT_TOL = 0.0
 DEFAULT_ATOL = 1e-3

@@ -7,8 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV, KFold
 
-from stages.push.kde_expert import ConditionalKDE, wrap_angle
+from stages.push.kde_expert import ConditionalKDE, concatenate, log_density, wrap_angle
 
 Y_BANDWIDTH = np.array([0.2, 0.3, 0.25, 0.01, 0.02, 0.015])
 X_BANDWIDTH = np.array([0.5, 0.2])
@@ -257,3 +258,34 @@ def test_wrap_angle_lands_in_half_open_interval(angle):
     assert -np.pi < wrapped <= np.pi
     assert np.cos(wrapped) == pytest.approx(np.cos(angle), abs=1e-9)
     assert np.sin(wrapped) == pytest.approx(np.sin(angle), abs=1e-9)
+
+
+# --- stacks and held-out likelihood -------------------------------------------
+
+
+def test_a_stack_of_two_experts_matches_each_alone():
+    """Conditionals of experts with different kernels, concatenated, judge as each would alone."""
+    X, Y = tiny_set(n=20)
+    narrow, wide = fitted(X, Y, n_neighbours=5), fitted(X, Y, n_neighbours=5, y_bandwidth=2 * Y_BANDWIDTH)
+    first, second = narrow.condition(X[0]), wide.condition(X[:2])
+    candidates = np.random.default_rng(1).normal(0, 0.5, size=(3, 4, 6))
+    stacked = log_density(concatenate([first, second]), candidates)
+    np.testing.assert_allclose(stacked[0], narrow.log_density(first, candidates[0]))
+    np.testing.assert_allclose(stacked[1:], wide.log_density(second, candidates[1:]))
+
+
+def test_score_is_the_mean_log_density_of_the_pairs():
+    X, Y = tiny_set(n=30)
+    kde = fitted(X[:20], Y[:20], n_neighbours=4)
+    each = [kde.log_density(kde.condition(x), y[None])[0] for x, y in zip(X[20:], Y[20:])]
+    assert kde.score(X[20:], Y[20:]) == pytest.approx(np.mean(each))
+
+
+def test_grid_search_by_held_out_likelihood_prefers_a_bandwidth_near_the_noise():
+    """y = sin(x) + N(0, 0.1²): of 0.01, 0.07 and 0.5 the middle one fits held-out data best."""
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-3, 3, size=(2000, 1))
+    Y = np.sin(X) + rng.normal(0, 0.1, size=X.shape)
+    search = GridSearchCV(ConditionalKDE(x_bandwidth=0.05, angle_dims=()),
+                          {"y_bandwidth": [0.01, 0.07, 0.5]}, cv=KFold(4, shuffle=True, random_state=0)).fit(X, Y)
+    assert search.best_params_["y_bandwidth"] == 0.07
