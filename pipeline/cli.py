@@ -143,8 +143,8 @@ def _view(args) -> int:
     from stages.common.rerun_log import rerun_executable
 
     viewer = rerun_executable()
-    for path in files:
-        print(f"{viewer} {path}")
+    # Files of one stage family share a recording id, so the viewer shows them as one recording.
+    print(f"{viewer} {' '.join(map(str, files))}")
     mcaps = sorted((args.dir / "episodes").glob("*.mcap"))
     if mcaps:
         print(f"# the MCAP recordings open in Rerun too: {viewer} {mcaps[0]}")

@@ -92,7 +92,9 @@ def behaviour_counts(trials: pd.DataFrame) -> str:
 
 
 def _stages(manifest: dict) -> str:
-    rows = [{"stage": name, "cache hit": "yes" if s["cache_hit"] else "no", "seconds": float(s["seconds"]),
+    # Compute time of the stage itself (for a cache hit, of the run that computed it); stages
+    # run side by side on a runner's workers, so the times add up to more than the wall time.
+    rows = [{"stage": name, "cache hit": "yes" if s["cache_hit"] else "no", "compute s": float(s["compute_seconds"]),
              "summary": ", ".join(f"{k}={v}" for k, v in s["summary"].items())}
             for name, s in manifest["stages"].items()]
     timings = manifest.get("timings", {})

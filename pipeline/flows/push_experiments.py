@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.configs import PushExperimentConfig
+from pipeline.flows.evaluation import evaluate_predictors
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.run import RunContext
-from stages.push.evaluate import evaluate_push
 from stages.push.extract import extract_push
 
 TEST_IDS = 10_000_000  # test trials are numbered from here, so no id is shared with training
@@ -60,7 +60,7 @@ def parts(dataset: str, sources: tuple[Source, ...], count: int, first_id: int) 
 
 
 def push_experiment(ctx: RunContext, config: PushExperimentConfig) -> None:
-    """simulate (training and test sets) → extract → evaluate every predictor → report."""
+    """simulate (training and test sets) → extract → predict and model per predictor → evaluate → report."""
     experiment = EXPERIMENTS[ctx.flow]
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
@@ -71,10 +71,8 @@ def push_experiment(ctx: RunContext, config: PushExperimentConfig) -> None:
         episodes = simulate_parts(ctx, datasets, config)
     blueprint = FLOW_BLUEPRINTS["push-exp"]
     tables = ctx.run("extract", extract_push, {"blueprint": blueprint, "camera_trials": 0}, {"episodes": episodes})
-    ctx.run("evaluate", evaluate_push,
-            {"experiment": experiment.name, "predictors": list(config.predictors), "folds": config.folds,
-             "train_sizes": list(config.trials), "n_points": config.n_points, "seed": config.seed,
-             "finger_radius": config.world.finger_radius, "train_dataset": "train",
-             "test_dataset": "test" if experiment.test is not None else None,
-             "rerun_trials": config.rerun_trials, "blueprint": blueprint},
-            {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]})
+    evaluate_predictors(ctx, tables, experiment=experiment.name, predictors=list(config.predictors),
+                        train_sizes=list(config.trials), folds=config.folds, n_points=config.n_points,
+                        seed=config.seed, finger_radius=config.world.finger_radius, train_dataset="train",
+                        test_dataset="test" if experiment.test is not None else None,
+                        rerun_trials=config.rerun_trials, blueprint=blueprint)

@@ -1,4 +1,4 @@
-"""Stage `evaluate`: open-loop trajectory prediction errors of push predictors.
+"""Stages `predict`, `model` and `evaluate`: open-loop trajectory prediction errors of push predictors.
 
 Two designs, as in the paper's experiments: k-fold cross-validation over the trials of one data
 set (split by trial, never by step), or transfer, where predictors learn from one data set and
@@ -6,10 +6,15 @@ are tested on every trial of another (a new push direction, a new shape). Each p
 predicts each test push from its observed start pose and the finger path alone. Errors (push paper
 Eqs. 13–16) are measured on points sampled inside the test object's model against the ground
 truth; impenetrability violations are counted on the predicted poses.
+
+The work is split so that a runner's workers share it and an interrupted run keeps what it
+finished: a `predict` stage per predictor and training-set size, a `model` stage per predictor,
+then one `evaluate` stage that gathers their parts into the tables and figures.
 """
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Callable
 
@@ -64,72 +69,96 @@ def make_predictor(name: str, finger_radius: float, settings: dict | None = None
     return PREDICTORS[name](finger_radius, settings or {})
 
 
-def evaluate_push(out_dir: Path, inputs: dict, *, experiment: str, predictors: list[str], folds: int,
-                  train_sizes: list[int] | None, n_points: int, seed: int, finger_radius: float,
-                  train_dataset: str = "pushes", test_dataset: str | None = None, settings: dict | None = None,
-                  rerun_trials: int = 3, blueprint: dict | None = None) -> dict:
-    """Write `prediction_errors`, `push_results`, `push_summary`, `figures/errors*.png`, `rerun/evaluate.rrd`.
+def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
+                 folds: int, n_points: int, seed: int, finger_radius: float, train_dataset: str = "pushes",
+                 test_dataset: str | None = None, settings: dict | None = None, rerun_trials: int = 0,
+                 blueprint: dict | None = None) -> dict:
+    """Stage `predict[PREDICTOR@N]`: one predictor at one training-set size, over every fold.
+
+    Writes `parts/errors-PREDICTOR@N.parquet` (a `prediction_errors` row per test push),
+    `parts/curves-PREDICTOR@N.npy` (E_t per test push and step) and, if `rerun_trials`,
+    `rerun/evaluate-PREDICTOR.rrd` (the first test pushes of fold 0).
 
     Args:
         inputs: the `push_steps` and `trials` tables.
+        train_trials: the first N trials of the training data (the paper's 9/90/900); None for all.
         train_dataset: the trials to learn from (their `dataset` column).
         test_dataset: the trials to test on, a transfer experiment; None for cross-validation
             with `folds` folds over the training trials.
-        train_sizes: training-set sizes, each the first N trials of the training data (the paper's
-            9/90/900); None for all of them.
         n_points: points sampled in each object model for the metric.
         settings: constructor keyword arguments per predictor name.
-        rerun_trials: how many test trials (the first of each design) to show in Rerun.
     """
-    train_all = _load(inputs["push_steps"][0], inputs["trials"][0], train_dataset)
-    test_all = None if test_dataset is None else _load(inputs["push_steps"][0], inputs["trials"][0], test_dataset)
-    sizes = sorted(set(train_sizes or [len(train_all)]))
-    clouds: dict[str, np.ndarray] = {}  # metric points per object, the same for every predictor
-    rows, curves = [], {name: [] for name in predictors}
-    with Recording(out_dir / "rerun" / "evaluate.rrd", "dexter", f"evaluate-{experiment}", blueprint=blueprint) as rec:
-        for size in sizes:
-            for fold, train, test in _splits(train_all[:size], test_all, folds, seed):
-                for name in predictors:
-                    predictor = make_predictor(name, finger_radius, settings).fit(train)
-                    for index, trial in enumerate(test):
-                        predicted = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
-                        truth = trial.T_world_object_true
-                        cloud = clouds.setdefault(trial.model.name,
-                                                  trial.model.sample_points(n_points, np.random.default_rng(seed)))
-                        errors = metrics.trajectory_errors(predicted, truth, cloud)
-                        if size == sizes[-1]:
-                            curves[name].append(metrics.point_errors(predicted, truth, cloud))
-                        if size == sizes[-1] and fold == 0 and index < rerun_trials:
-                            _log_prediction(rec, trial, name, predicted)
-                        rows.append({"experiment": experiment, "train_trials": size, "predictor": name, "fold": fold,
-                                     "trial": trial.trial, **errors,
-                                     "violations": count_violations(trial.model, predicted, trial.finger,
-                                                                    finger_radius)})
-    save_models(out_dir / "models", experiment, predictors, finger_radius, settings, train_all[:sizes[-1]])
-    errors_table = pd.DataFrame(rows)
-    summary = summarise(errors_table)
-    write_table(errors_table, out_dir / "tables" / "prediction_errors.parquet", "prediction_errors")
-    write_table(fold_results(errors_table), out_dir / "tables" / "push_results.parquet", "push_results")
+    train_all, test_all = _datasets(inputs, train_dataset, test_dataset)
+    train_all = train_all[:train_trials]
+    size = len(train_all)
+    rows, curves = [], []
+    name = f"{predictor}@{size}"
+    recording = Recording(out_dir / "rerun" / f"evaluate-{predictor}.rrd", "dexter", f"evaluate-{experiment}",
+                          blueprint=blueprint) if rerun_trials else nullcontext()
+    with recording as rec:
+        for fold, train, test in _splits(train_all, test_all, folds, seed):
+            model = make_predictor(predictor, finger_radius, settings).fit(train)
+            for index, trial in enumerate(test):
+                predicted = model.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
+                truth = trial.T_world_object_true
+                cloud = trial.model.sample_points(n_points, np.random.default_rng(seed))
+                curves.append(metrics.point_errors(predicted, truth, cloud))
+                if rec is not None and fold == 0 and index < rerun_trials:
+                    _log_prediction(rec, trial, predictor, predicted)
+                rows.append({"experiment": experiment, "train_trials": size, "predictor": predictor, "fold": fold,
+                             "trial": trial.trial, **metrics.trajectory_errors(predicted, truth, cloud),
+                             "violations": count_violations(trial.model, predicted, trial.finger, finger_radius)})
+    errors = pd.DataFrame(rows)
+    write_table(errors, out_dir / "parts" / f"errors-{name}.parquet", "prediction_errors")
+    with AtomicFile(out_dir / "parts" / f"curves-{name}.npy") as out:
+        np.save(out.file, np.stack(curves))
+    return {"test_pushes": len(errors), "E_av_norm": round(float(errors["E_av_norm"].mean()), 4),
+            "violations": int(errors["violations"].sum())}
+
+
+def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
+              finger_radius: float, train_dataset: str = "pushes", settings: dict | None = None) -> dict:
+    """Stage `model[PREDICTOR]`: the predictor fitted on all the training trials, kept as
+    `models/EXPERIMENT-PREDICTOR.joblib`. The fold models only measure; this is the one to use on
+    new pushes (`joblib.load`)."""
+    train, _ = _datasets(inputs, train_dataset, None)
+    model = make_predictor(predictor, finger_radius, settings).fit(train[:train_trials])
+    with AtomicFile(out_dir / "models" / f"{experiment}-{predictor}.joblib") as out:
+        joblib.dump(model, out.file)
+    return {"train_trials": model.n_train_trials_}
+
+
+def summarise_push(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
+    """Stage `evaluate`: the predict parts gathered into `prediction_errors`, `push_results`,
+    `push_summary` (the paper's Table I) and the figures.
+
+    Args:
+        inputs: `errors`, every `parts/errors-*.parquet`; `curves`, the `parts/curves-*.npy` of the
+            largest training-set size, one per predictor, for `figures/errors.png`.
+    """
+    errors = pd.concat([read_table(path, "prediction_errors") for path in inputs["errors"]], ignore_index=True)
+    summary = summarise(errors)
+    write_table(errors, out_dir / "tables" / "prediction_errors.parquet", "prediction_errors")
+    write_table(fold_results(errors), out_dir / "tables" / "push_results.parquet", "push_results")
     write_table(summary, out_dir / "tables" / "push_summary.parquet", "push_summary")
+    curves = {Path(path).stem.removeprefix("curves-").split("@")[0]: np.load(path) for path in inputs["curves"]}
     plot_error_curves(curves, out_dir / "figures" / "errors.png", title=f"{experiment}: prediction error")
-    if len(sizes) > 1:
+    if errors["train_trials"].nunique() > 1:
         plot_learning_curves(summary, out_dir / "figures" / "learning_curve.png", title=f"{experiment}: learning")
-    return {"rows": len(errors_table),
+    return {"rows": len(errors),
             **{f"E_av_norm[{r.predictor}@{r.train_trials}]": round(float(r.E_av_norm), 4)
                for r in summary.itertuples()}}
 
 
-def save_models(folder: Path, experiment: str, predictors: list[str], finger_radius: float, settings: dict | None,
-                trials: list[PushTrial]) -> None:
-    """Fit each predictor on all the training trials and keep it as `models/<experiment>-<predictor>.joblib`.
+def training_count(trials_path: Path, dataset: str) -> int:
+    """How many trials the data set holds (for a flow to size its predict stages)."""
+    trials = read_table(trials_path, "trials")
+    return int((trials["dataset"] == dataset).sum())
 
-    The fold models only measure; these are the ones to use on new pushes (`joblib.load`).
-    """
-    folder.mkdir(parents=True, exist_ok=True)
-    for name in predictors:
-        predictor = make_predictor(name, finger_radius, settings).fit(trials)
-        with AtomicFile(folder / f"{experiment}-{name}.joblib") as out:
-            joblib.dump(predictor, out.file)
+
+def _datasets(inputs: dict, train_dataset: str, test_dataset: str | None):
+    steps, trials = inputs["push_steps"][0], inputs["trials"][0]
+    return _load(steps, trials, train_dataset), None if test_dataset is None else _load(steps, trials, test_dataset)
 
 
 def _load(steps_path: Path, trials_path: Path, dataset: str) -> list[PushTrial]:

@@ -530,6 +530,16 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):  # mixin first, as sklearn's
         for i in order:
             self._update(Xn[i], Yn[i])
         self.n_receptive_fields_ = self.receptive_fields_.count.tolist()
+        self._local_models = {}  # the RFs changed: their linear models are recomputed on demand
+
+    def _local_model(self, o: int) -> tuple[np.ndarray, np.ndarray]:
+        """(slopes (K, n), offsets (K,)) of output o's RFs. Fixed between fits, so computed once:
+        a rollout predicts one sample at a time, and the PLS recursion would dominate each call."""
+        if o not in self._local_models:
+            rf = self.receptive_fields_.of_output(o)
+            slope = _slopes(rf, self.n_features_in_)
+            self._local_models[o] = slope, rf["beta0"] - np.einsum("kn,kn->k", slope, rf["mean_x"])
+        return self._local_models[o]
 
     def _update(self, x: np.ndarray, y: np.ndarray) -> None:
         """Learn one normalised sample in every output's RFs, then add or prune RFs."""
@@ -585,8 +595,7 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):  # mixin first, as sklearn's
         """Normalised predictions of output o, in blocks that bound the (samples × RFs) arrays."""
         rf = self.receptive_fields_.of_output(o)
         n_rfs = rf["c"].shape[0]
-        slope = _slopes(rf, self.n_features_in_)
-        offset = rf["beta0"] - np.einsum("kn,kn->k", slope, rf["mean_x"])
+        slope, offset = self._local_model(o)
         candidates = rf["trust"] if rf["trust"].any() else np.ones(n_rfs, dtype=bool)
         width = n_rfs if self.diag_only else n_rfs * self.n_features_in_
         block = max(1, _PREDICT_BLOCK // width)

@@ -17,6 +17,7 @@ from schemas.channels import PUSH_REQUIRED_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
 SMALL = ["trials=4", "batch_size=2", "n_points=50"]
+PREDICTORS = DemoConfig().predictors
 
 
 def demo_config(*overrides):
@@ -38,7 +39,7 @@ def test_run_folder_has_every_part(first_run):
     for part in ("manifest.json", "report.md", "episodes/batch-0000.mcap", "episodes/batch-0001.mcap",
                  "tables/push_steps.parquet", "tables/trials.parquet", "tables/push_results.parquet", "tables/push_summary.parquet",
                  "tables/prediction_errors.parquet", "figures/errors.png", "rerun/extract.rrd",
-                 "rerun/evaluate.rrd"):
+                 "rerun/evaluate-multi_expert.rrd", "rerun/evaluate-static.rrd"):
         assert (first_run / part).is_file(), part
     assert {path.name for path in (first_run / "models").iterdir()} == {
         f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")}
@@ -70,7 +71,10 @@ def test_a_changed_value_recomputes_its_stage_and_downstream_only(first_run, tmp
     changed = tmp_path / "changed"
     run_flow("demo", demo_config("n_points=60"), changed, show_progress=False)
     hits = {name: stage["cache_hit"] for name, stage in manifest(changed)["stages"].items()}
-    assert hits == {"simulate[0]": True, "simulate[1]": True, "extract": True, "evaluate": False}
+    recomputed = sorted(name for name, hit in hits.items() if not hit)
+    assert recomputed == ["evaluate"] + sorted(f"predict[{name}@4]" for name in PREDICTORS)
+    assert {name for name, hit in hits.items() if hit} == \
+           {"simulate[0]", "simulate[1]", "extract"} | {f"model[{name}]" for name in PREDICTORS}
 
 
 def test_a_changed_world_recomputes_everything(first_run, tmp_path):
@@ -83,7 +87,7 @@ def test_reprocessing_from_recordings_skips_simulation(first_run, tmp_path):
     again = tmp_path / "from"
     run_flow("demo", demo_config(), again, from_dir=first_run, show_progress=False)
     stages = manifest(again)["stages"]
-    assert sorted(stages) == ["evaluate", "extract"]
+    assert not any(name.startswith("simulate") for name in stages) and "evaluate" in stages
     # Same recordings by content, so extraction is a cache hit even from another folder.
     assert stages["extract"]["cache_hit"]
 

@@ -8,7 +8,7 @@ import pytest
 
 from schemas.errors import InputError
 from stages.common.parquet_io import read_table
-from stages.push.evaluate import evaluate_push
+from stages.push.evaluate import fit_model, predict_push, summarise_push
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
 from stages.push.simulate import simulate_batch
@@ -26,11 +26,18 @@ def tables(tmp_path_factory):
     return folder / "tables"
 
 
-def evaluate(out, tables, **overrides):
-    params = dict(experiment="small", predictors=["static", "constant_velocity"], folds=2, train_sizes=[2, 4],
-                  n_points=20, seed=0, finger_radius=0.01, train_dataset="train")
-    return evaluate_push(out, {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]},
-                         **{**params, **overrides})
+def evaluate(out, tables, predictors=("static", "constant_velocity"), train_sizes=(2, 4), **overrides):
+    """The stages as the flows wire them: predict per predictor and size, then evaluate."""
+    inputs = {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]}
+    params = dict(experiment="small", folds=2, n_points=20, seed=0, finger_radius=0.01, train_dataset="train")
+    params |= overrides
+    largest = max(train_sizes)
+    for size in train_sizes:
+        for name in predictors:
+            predict_push(out, inputs, predictor=name, train_trials=size, rerun_trials=int(size == largest), **params)
+    errors = sorted((out / "parts").glob("errors-*.parquet"))
+    curves = sorted((out / "parts").glob(f"curves-*@{largest}.npy"))
+    return summarise_push(out, {"errors": errors, "curves": curves}, experiment="small")
 
 
 def test_cross_validation_over_training_sizes(tmp_path, tables):
@@ -40,13 +47,21 @@ def test_cross_validation_over_training_sizes(tmp_path, tables):
     assert results.groupby(["train_trials", "predictor"]).size().tolist() == [2, 2, 2, 2]  # folds
     summary = read_table(tmp_path / "tables" / "push_summary.parquet", "push_summary")
     assert summary.set_index(["train_trials", "predictor"]).loc[(4, "static"), "n_test"] == 4
-    assert (tmp_path / "figures" / "learning_curve.png").is_file() and (tmp_path / "rerun" / "evaluate.rrd").is_file()
+    assert (tmp_path / "figures" / "learning_curve.png").is_file()
+    assert {path.name for path in (tmp_path / "rerun").iterdir()} == {"evaluate-static.rrd",
+                                                                      "evaluate-constant_velocity.rrd"}
+
+
+def test_model_stage_keeps_the_predictor_fitted_on_every_training_trial(tmp_path, tables):
+    inputs = {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]}
+    fit_model(tmp_path, inputs, experiment="small", predictor="constant_velocity", train_trials=None,
+              finger_radius=0.01, train_dataset="train")
     model = joblib.load(tmp_path / "models" / "small-constant_velocity.joblib")
     assert model.n_train_trials_ == 4
 
 
 def test_transfer_tests_on_the_other_data_set_and_its_object(tmp_path, tables):
-    evaluate(tmp_path, tables, test_dataset="test", train_sizes=None)
+    evaluate(tmp_path, tables, test_dataset="test", train_sizes=(4,))
     errors = read_table(tmp_path / "tables" / "prediction_errors.parquet", "prediction_errors")
     assert set(errors["trial"]) == {100} and set(errors["train_trials"]) == {4}
 

@@ -1,0 +1,40 @@
+"""Wiring shared by the push flows: evaluate predictors as parallel `predict` and `model` stages,
+then gather them in one `evaluate` stage."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pipeline.run import RunContext
+from stages.push.evaluate import fit_model, predict_push, summarise_push, training_count
+
+
+def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment: str, predictors: list[str],
+                        train_sizes: list[int] | None, folds: int, n_points: int, seed: int, finger_radius: float,
+                        train_dataset: str, test_dataset: str | None = None, settings: dict | None = None,
+                        rerun_trials: int = 3, blueprint: dict | None = None) -> dict[str, Path]:
+    """predict[PREDICTOR@N] for every predictor and training-set size and model[PREDICTOR] for every
+    predictor, fanned out over the runner's workers; then evaluate. Returns evaluate's outputs.
+
+    `train_sizes` None means every training trial; the Rerun recording shows the largest size.
+    """
+    inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
+    available = training_count(tables["tables/trials.parquet"], train_dataset)
+    sizes = sorted({min(size, available) for size in (train_sizes or [available])}, reverse=True)
+    common = {"experiment": experiment, "finger_radius": finger_radius, "train_dataset": train_dataset,
+              "settings": settings}
+    # The largest (slowest) parts first, so that the workers finish together.
+    parts = [(name, size) for size in sizes for name in predictors]
+    predicted = [ctx.submit(f"predict[{name}@{size}]", predict_push,
+                            {**common, "predictor": name, "train_trials": size, "folds": folds, "n_points": n_points,
+                             "seed": seed, "test_dataset": test_dataset,
+                             "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint},
+                            inputs) for name, size in parts]
+    models = [ctx.submit(f"model[{name}]", fit_model, {**common, "predictor": name, "train_trials": sizes[0]}, inputs)
+              for name in predictors]
+    outputs = ctx.wait(predicted, label="predict")
+    ctx.wait(models, label="model")
+    errors = [path for output in outputs for rel, path in output.items() if rel.startswith("parts/errors-")]
+    curves = [path for (name, size), output in zip(parts, outputs) if size == sizes[0]
+              for rel, path in output.items() if rel.startswith("parts/curves-")]
+    return ctx.run("evaluate", summarise_push, {"experiment": experiment}, {"errors": errors, "curves": curves})
