@@ -1,0 +1,91 @@
+"""Small versions of the push paper's experiments: each flow end to end, and what it should show.
+
+Sizes are far below the paper's (tens of training pushes, a few test pushes), so only the
+properties that already hold clearly at this size are asserted: the product of experts keeps the
+finger out of the object where the single expert and LWPR do not (the paper's exp 3 and 5
+claim), the physics baseline beats predicting no motion in its own world, and every flow tests
+on the data set its design names.
+"""
+
+import pandas as pd
+import pytest
+
+from pipeline import config as configlib
+from pipeline.engine import run_flow
+from pipeline.flows import FLOWS
+from pipeline.flows.push_experiments import TEST_IDS
+
+SMALL = ["test_trials=4", "batch_size=8", "n_points=30", "rerun_trials=1"]
+LEARNED = ["multi_expert", "single_expert", "regression"]
+
+
+def run_small(flow, tmp_path_factory, *overrides):
+    config = configlib.to_dict(configlib.resolve(FLOWS[flow].config, overrides=[*SMALL, *overrides]))
+    return run_flow(flow, config, tmp_path_factory.mktemp(flow) / "run", show_progress=False)
+
+
+def predictors_flag(*names):
+    return "predictors=[" + ",".join(f'"{name}"' for name in names) + "]"
+
+
+def summary(run):
+    return pd.read_parquet(run / "tables" / "push_summary.parquet").set_index(["train_trials", "predictor"])
+
+
+def trials_tested(run):
+    trials = pd.read_parquet(run / "tables" / "trials.parquet").set_index("trial")
+    return trials.loc[sorted(pd.read_parquet(run / "tables" / "prediction_errors.parquet")["trial"].unique())]
+
+
+@pytest.fixture(scope="module")
+def exp1(tmp_path_factory):
+    return run_small("push-exp1", tmp_path_factory, "trials=[4,12]", "folds=2",
+                     predictors_flag("multi_expert", "physics", "static"))
+
+
+def test_exp1_learning_curve_over_both_sizes_and_physics_beats_standing_still(exp1):
+    table = summary(exp1)
+    assert sorted(table.index.get_level_values("train_trials").unique()) == [4, 12]
+    assert table.loc[(12, "physics"), "n_test"] == 12 and table.loc[(12, "physics"), "folds"] == 2
+    assert table.loc[(12, "physics"), "E_av_norm"] < 0.5 * table.loc[(12, "static"), "E_av_norm"]
+    assert (exp1 / "figures" / "learning_curve.png").is_file() and (exp1 / "figures" / "errors.png").is_file()
+    assert "| exp1 |" in (exp1 / "report.md").read_text()
+
+
+def test_exp2_is_the_small_box_and_every_push_moves_it(tmp_path_factory):
+    run = run_small("push-exp2", tmp_path_factory, "trials=[8]", "folds=2", predictors_flag("static"))
+    assert set(trials_tested(run)["object"]) == {"small_box"}
+    # Predicting no motion is off by about the whole range exactly when every push moves the box.
+    assert 0.8 < summary(run).loc[(8, "static"), "E_av_norm"] < 1.2
+
+
+def test_exp3_product_of_experts_keeps_the_finger_out_on_the_new_push_direction(tmp_path_factory):
+    run = run_small("push-exp3", tmp_path_factory, "trials=[40]", predictors_flag(*LEARNED))
+    tested = trials_tested(run)
+    assert set(tested["family"]) == {"inside"} and tested.index.min() >= TEST_IDS
+    violations = summary(run).loc[40, "violations"]
+    assert violations["multi_expert"] < 0.5 * min(violations["single_expert"], violations["regression"])
+
+
+def test_exp4_tests_on_the_box_and_the_product_violates_least(tmp_path_factory):
+    run = run_small("push-exp4", tmp_path_factory, "trials=[40]", predictors_flag(*LEARNED))
+    assert set(trials_tested(run)["object"]) == {"box"}
+    violations = summary(run).loc[40, "violations"]
+    assert violations["multi_expert"] < min(violations["single_expert"], violations["regression"])
+
+
+def test_exp5_flange_angles_vary_between_pushes(tmp_path_factory):
+    run = run_small("push-exp5", tmp_path_factory, "trials=[6]", "folds=2", predictors_flag("static"))
+    objects = trials_tested(run)["object"]
+    assert objects.nunique() == 6 and all(name.startswith("polyflap:") for name in objects)
+    angles = [float(name.split(":")[1]) for name in objects]
+    assert 60.0 <= min(angles) and max(angles) <= 120.0
+
+
+def test_linked_cylinders_are_new_and_the_product_violates_least(tmp_path_factory):
+    run = run_small("push-linked", tmp_path_factory, "trials=[40]", predictors_flag(*LEARNED))
+    trials = pd.read_parquet(run / "tables" / "trials.parquet")
+    assert set(trials.loc[trials["dataset"] == "train", "object"]) == {"cylinder", "box"}
+    assert set(trials_tested(run)["object"]) == {"linked_cylinders"}
+    violations = summary(run).loc[40, "violations"]
+    assert violations["multi_expert"] < min(violations["single_expert"], violations["regression"])
