@@ -12,6 +12,7 @@ Eqs. (8b) and (12), and the product is maximised by differential evolution over 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from stages.common import se3
 from stages.push import frames
@@ -27,13 +28,15 @@ GLOBAL_BANDWIDTH = frames.GLOBAL_FEATURE_SCALES
 LOCAL_BANDWIDTH = (0.003, 0.001, 0.001, 0.001)  # gap (m), finger motion in the local frame (m)
 SHAPE_BANDWIDTH = (0.05, 0.05, 0.05, 0.003)  # gravity direction (1), height above the table (m)
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
+SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned about the up axis in steps of 45°
 
 
 def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per expert, the (conditioning, outcome) pairs of one observed trial, one per step.
 
     The shape experts learn only from steps where the finger touches the object: they say how
-    parts can move against the table when the object is pushed. Learned from every step, most of
+    parts can move against the table when the object is pushed, in every horizontal direction
+    alike (`turned_about`). Learned from every step, most of
     their kernels would be of an object at rest, and K such experts together out-vote the others
     towards no motion, letting the finger sink into the object (seen on polyflap pushes: three
     times the violations of global and local experts alone).
@@ -45,13 +48,32 @@ def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[
     T_B_S = frames.shape_frames(trial.model)
     touching = gap <= CONTACT_GAP
     shape_x = frames.shape_features(T[:-1][touching], T_B_S)
-    shape_y = se3.to_euler6(frames.motion_in_frames(body[touching][:, None], T_B_S[None]))
+    shape_motion = frames.motion_in_frames(body[touching][:, None], T_B_S[None])
+    up = -shape_x[..., :3]  # the world's up direction seen from each shape frame
+    shape_x, shape_y = np.repeat(shape_x[None], SHAPE_HEADINGS, axis=0), np.stack(
+        [se3.to_euler6(turned_about(shape_motion, up, 2.0 * np.pi * j / SHAPE_HEADINGS)) for j in range(SHAPE_HEADINGS)])
     return {
         "global": (frames.global_features(T[:-1], finger[:-1], finger[1:], yaw), se3.to_euler6(body)),
         "local": (frames.local_features(T_B_Bl, gap, T[:-1], finger[:-1], finger[1:]),
                   se3.to_euler6(frames.motion_in_frames(body, T_B_Bl))),
         "shape": (shape_x.reshape(-1, shape_x.shape[-1]), shape_y.reshape(-1, 6)),
     }
+
+
+def turned_about(motion: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """Body-frame motions (..., 4, 4) turned by `angle` about `axis` (..., 3, unit) of their frame.
+
+    The shape experts learn how a part moves against the table, which is the same whichever way
+    it slides: the table is uniform and they know nothing of the finger. Learned from the
+    training pushes alone they would also learn the pushes' directions (in exp 3 every training
+    push drives the polyflap the same way in its own frame) and out-vote the contact expert on a
+    push from the other side. Each sample is therefore also shown turned about the up axis.
+    """
+    Q = Rotation.from_rotvec((axis * angle).reshape(-1, 3)).as_matrix().reshape(*axis.shape[:-1], 3, 3)
+    turned = motion.copy()
+    turned[..., :3, :3] = Q @ motion[..., :3, :3] @ Q.swapaxes(-1, -2)
+    turned[..., :3, 3] = np.einsum("...ij,...j->...i", Q, motion[..., :3, 3])
+    return turned
 
 
 class ExpertPredictor(PushPredictor):
@@ -62,14 +84,18 @@ class ExpertPredictor(PushPredictor):
             "shape") the multi-expert predictor.
         n_neighbours: kernels per expert and step, the nearest in its conditioning space.
         popsize, maxiter: differential evolution's population (per dimension) and generations.
+        prior_distance: each expert's prior pseudo-count (`ConditionalKDE`): how far its nearest
+            training situation may be, in bandwidths, before it defers to the others.
         finger_radius: tip radius, m.
         random_state: seeds the optimiser; the same seed gives the same prediction.
     """
 
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
-                 maxiter: int = DEFAULT_MAXITER, finger_radius: float = 0.01, random_state=0):
+                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, finger_radius: float = 0.01,
+                 random_state=0):
         self.experts = experts
         self.n_neighbours = n_neighbours
+        self.prior_distance = prior_distance
         self.popsize = popsize
         self.maxiter = maxiter
         self.finger_radius = finger_radius
@@ -87,7 +113,8 @@ class ExpertPredictor(PushPredictor):
             X = np.concatenate([s[name][0] for s in samples])
             Y = np.concatenate([s[name][1] for s in samples])
             self.experts_[name] = ConditionalKDE(x_bandwidth=bandwidths[name], y_bandwidth=MOTION_BANDWIDTH,
-                                                 n_neighbours=self.n_neighbours).fit(X, Y)
+                                                 n_neighbours=self.n_neighbours,
+                                                 prior_distance=self.prior_distance).fit(X, Y)
         return super().fit(trials)
 
     def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray) -> np.ndarray:

@@ -11,10 +11,19 @@ evaluated for a whole differential-evolution population at every step of a
 
 The density is
 
-    p(y | x) = sum_i w_i(x) K_y(y - y_i),   w_i(x) ∝ K_x(x - x_i),
+    p(y | x) = [sum_i K_x(x - x_i) K_y(y - y_i) + eps N(y; mu, S)] / [sum_i K_x(x - x_i) + eps],
 
 with axis-aligned Gaussian kernels of fixed per-dimension bandwidths (the paper
-"tuned [them] once by hand and kept [them] constant"). Only the ``n_neighbours``
+"tuned [them] once by hand and kept [them] constant"), and a prior pseudo-count ``eps``
+on a broad Gaussian ``N(y; 0, S)`` with the spread of all training outcomes. The prior is ours,
+not the paper's: without it the weights are normalised among the neighbours however
+far they are, so an expert asked about a situation it never saw (the global expert
+on a push direction absent from training: its nearest training point ~18 bandwidths
+away) answers as confidently as on familiar ground and out-votes the experts that do
+know (the local contact expert, whose neighbours are a fraction of a bandwidth away).
+With the prior, an unsupported expert falls back to "objects move like this in
+general", which is what lets the local experts generalise to new pushes and shapes
+as the product of experts intends. Only the ``n_neighbours``
 training points nearest to ``x`` in bandwidth-scaled conditioning space carry
 weight: with a hundred thousand kernels the far ones contribute little at useful
 bandwidths, and dropping them makes the cost independent of the training-set size. A step conditions each
@@ -56,6 +65,9 @@ class Conditioned(NamedTuple):
         half_precision: ``(..., d_y)`` 1 / (2 bandwidth²) of the outcome kernel.
         log_norm: ``(...)`` log normaliser of one outcome kernel.
         log_floor: ``(...)`` the floor of the log density (see ``floor_distance``).
+        prior_log_weight: ``(...)`` log of the prior's share, eps / (sum_i K_x + eps).
+        prior_mean, prior_half_precision: ``(..., d_y)`` the prior Gaussian.
+        prior_log_norm: ``(...)`` its log normaliser.
         angle_dims: outcome dimensions that are angles.
     """
 
@@ -64,11 +76,15 @@ class Conditioned(NamedTuple):
     half_precision: np.ndarray
     log_norm: np.ndarray
     log_floor: np.ndarray
+    prior_log_weight: np.ndarray
+    prior_mean: np.ndarray
+    prior_half_precision: np.ndarray
+    prior_log_norm: np.ndarray
     angle_dims: tuple[int, ...]
 
     @property
     def weights(self) -> np.ndarray:
-        """``(..., k)`` normalised neighbour weights, summing to 1."""
+        """``(..., k)`` neighbour weights; with the prior's share they sum to 1."""
         return np.exp(self.log_weights)
 
 
@@ -85,7 +101,8 @@ def concatenate(conditioned: list[Conditioned]) -> Conditioned:
     # Built dimension-major, so that log_density's dimension-major view of it is contiguous.
     outcomes = np.moveaxis(np.ascontiguousarray(np.moveaxis(join("outcomes", 2), -1, 0)), 0, -1)
     return Conditioned(outcomes, join("log_weights", 1), join("half_precision", 1), join("log_norm", 0),
-                       join("log_floor", 0), conditioned[0].angle_dims)
+                       join("log_floor", 0), join("prior_log_weight", 0), join("prior_mean", 1),
+                       join("prior_half_precision", 1), join("prior_log_norm", 0), conditioned[0].angle_dims)
 
 
 def log_density(conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray:
@@ -109,15 +126,21 @@ def log_density(conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray
     outcomes_t = np.moveaxis(conditioned.outcomes, -1, 0)
     diff = candidates_t[..., :, None] - outcomes_t[..., None, :]
     angles = list(conditioned.angle_dims)
+    prior_mean_t = np.moveaxis(conditioned.prior_mean, -1, 0)[..., None]
+    prior_diff = candidates_t - prior_mean_t
     # Differences of angles within ±pi/2 (every per-step motion) need no wrapping.
     if np.abs(candidates_t[angles]).max(initial=0.0) >= np.pi / 2 or \
             np.abs(outcomes_t[angles]).max(initial=0.0) >= np.pi / 2:
         diff[angles] = wrap_angle(diff[angles])
+        prior_diff[angles] = wrap_angle(prior_diff[angles])
     diff *= diff
     diff *= np.moveaxis(conditioned.half_precision, -1, 0)[..., None, None]
     log_terms = conditioned.log_weights[..., None, :] - diff.sum(axis=0)
-    log_p = _logsumexp_last(log_terms) + conditioned.log_norm[..., None]
-    return np.maximum(log_p, conditioned.log_floor[..., None])
+    log_kernels = _logsumexp_last(log_terms) + conditioned.log_norm[..., None]
+    prior_diff *= prior_diff
+    prior_diff *= np.moveaxis(conditioned.prior_half_precision, -1, 0)[..., None]
+    log_prior = (conditioned.prior_log_weight + conditioned.prior_log_norm)[..., None] - prior_diff.sum(axis=0)
+    return np.maximum(np.logaddexp(log_kernels, log_prior), conditioned.log_floor[..., None])
 
 
 class ConditionalKDE(BaseEstimator):
@@ -143,6 +166,10 @@ class ConditionalKDE(BaseEstimator):
             expert has no opinion rather than an ever stronger veto, so that one
             expert whose neighbours are all far from a candidate cannot swamp the
             product, and no candidate ever gets -inf or NaN. ``np.inf`` disables it.
+        prior_distance: the prior's pseudo-count ``eps`` is the conditioning weight of one
+            training point this many bandwidths from the query, ``exp(-d²/2)``: a query
+            with support like that gets half its density from the prior, one with a
+            neighbour within a bandwidth almost none. ``np.inf`` disables the prior.
     """
 
     def __init__(
@@ -152,12 +179,14 @@ class ConditionalKDE(BaseEstimator):
         n_neighbours: int = 32,
         angle_dims: tuple[int, ...] = (0, 1, 2),
         floor_distance: float = 8.0,
+        prior_distance: float = 3.0,
     ):
         self.x_bandwidth = x_bandwidth
         self.y_bandwidth = y_bandwidth
         self.n_neighbours = n_neighbours
         self.angle_dims = angle_dims
         self.floor_distance = floor_distance
+        self.prior_distance = prior_distance
 
     def fit(self, X_cond: ArrayLike, Y: ArrayLike) -> ConditionalKDE:
         """Stores the training pairs and indexes their scaled conditioning vectors.
@@ -181,6 +210,13 @@ class ConditionalKDE(BaseEstimator):
         self.half_precision_ = 0.5 / self.y_bandwidth_**2
         self.log_norm_ = -np.sum(np.log(self.y_bandwidth_)) - 0.5 * Y.shape[1] * np.log(_TWO_PI)
         self.log_floor_ = self.log_norm_ - 0.5 * self.floor_distance**2
+        # The prior: no motion, with the root-mean-square spread of all outcomes (never narrower
+        # than one kernel). Not their mean, which carries the training pushes' direction.
+        self.prior_mean_ = np.zeros(Y.shape[1])
+        prior_sd = np.maximum(np.sqrt(np.mean(Y**2, axis=0)), self.y_bandwidth_)
+        self.prior_half_precision_ = 0.5 / prior_sd**2
+        self.prior_log_norm_ = -np.sum(np.log(prior_sd)) - 0.5 * Y.shape[1] * np.log(_TWO_PI)
+        self.log_prior_count_ = -0.5 * self.prior_distance**2
         return self
 
     def condition(self, x: ArrayLike) -> Conditioned:
@@ -199,13 +235,16 @@ class ConditionalKDE(BaseEstimator):
         k = min(self.n_neighbours, len(self.Y_))
         distance, index = self.tree_.query(x / self.x_bandwidth_, k=[*range(1, k + 1)])
         log_kx = -0.5 * distance**2
-        log_weights = log_kx - _logsumexp_last(log_kx)[..., None]
+        log_total = np.logaddexp(_logsumexp_last(log_kx), self.log_prior_count_)
+        log_weights = log_kx - log_total[..., None]
         # Built dimension-major, so that log_density's dimension-major view of it is contiguous.
         outcomes = np.moveaxis(np.ascontiguousarray(np.moveaxis(self.Y_[index], -1, 0)), 0, -1)
-        batch = x.shape[:-1]
-        half_precision = np.broadcast_to(self.half_precision_, (*batch, len(self.half_precision_)))
-        return Conditioned(outcomes, log_weights, half_precision, np.full(batch, self.log_norm_),
-                           np.full(batch, self.log_floor_), tuple(int(d) for d in self.angle_dims_))
+        batch, d_y = x.shape[:-1], len(self.y_bandwidth_)
+        return Conditioned(outcomes, log_weights, np.broadcast_to(self.half_precision_, (*batch, d_y)),
+                           np.full(batch, self.log_norm_), np.full(batch, self.log_floor_),
+                           self.log_prior_count_ - log_total, np.broadcast_to(self.prior_mean_, (*batch, d_y)),
+                           np.broadcast_to(self.prior_half_precision_, (*batch, d_y)),
+                           np.full(batch, self.prior_log_norm_), tuple(int(d) for d in self.angle_dims_))
 
     def score(self, X_cond: ArrayLike, Y: ArrayLike) -> float:
         """Mean log conditional density of held-out pairs, log p(y_j | x_j).
@@ -238,14 +277,17 @@ class ConditionalKDE(BaseEstimator):
     def sample(
         self, conditioned: Conditioned, n: int, rng: np.random.Generator | int | None = None
     ) -> np.ndarray:
-        """Draws ``(n, d_y)`` outcomes: a neighbour by weight, plus Gaussian kernel noise.
-
-        Angle dimensions are wrapped to ``(-pi, pi]``.
+        """Draws ``(n, d_y)`` outcomes: a neighbour by weight plus Gaussian kernel noise, or, with
+        the prior's share, a draw from the prior. Angle dimensions are wrapped to ``(-pi, pi]``.
         """
         rng = np.random.default_rng(rng)
-        index = rng.choice(len(conditioned.outcomes), size=n, p=conditioned.weights)
-        noise = rng.normal(size=(n, self.Y_.shape[1])) * self.y_bandwidth_
-        draws = conditioned.outcomes[index] + noise
+        k = len(conditioned.outcomes)
+        shares = np.append(conditioned.weights, np.exp(conditioned.prior_log_weight))
+        index = rng.choice(k + 1, size=n, p=shares / shares.sum())
+        from_prior = index == k
+        centres = np.where(from_prior[:, None], self.prior_mean_, conditioned.outcomes[np.minimum(index, k - 1)])
+        spread = np.where(from_prior[:, None], np.sqrt(0.5 / self.prior_half_precision_), self.y_bandwidth_)
+        draws = centres + rng.normal(size=(n, self.Y_.shape[1])) * spread
         draws[:, self.angle_dims_] = wrap_angle(draws[:, self.angle_dims_])
         return draws
 

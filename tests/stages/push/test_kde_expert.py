@@ -38,8 +38,10 @@ def slow_log_density(X, Y, x, y, x_bw, y_bw, k, angle_dims=(0, 1, 2)):
 
 
 def fitted(X, Y, **params):
-    """A KDE on the tiny set; no floor unless asked, so that it can be compared with exact sums."""
-    params = dict(x_bandwidth=X_BANDWIDTH, y_bandwidth=Y_BANDWIDTH, floor_distance=np.inf) | params
+    """A KDE on the tiny set; no floor and no prior unless asked, so that it can be compared with
+    exact sums."""
+    params = dict(x_bandwidth=X_BANDWIDTH, y_bandwidth=Y_BANDWIDTH, floor_distance=np.inf,
+                  prior_distance=np.inf) | params
     return ConditionalKDE(**params).fit(X, Y)
 
 
@@ -101,8 +103,24 @@ def test_bimodal_conditional_has_the_right_mode_on_each_side(side):
     assert mode[3] == pytest.approx(0.007 * side, abs=0.002)
     here, there = np.zeros((1, 6)), np.zeros((1, 6))
     here[0, 2:4], there[0, 2:4] = (0.3 * side, 0.007 * side), (-0.3 * side, 0.007 * side)
-    assert kde.log_density(conditioned, there)[0] == kde.log_floor_
-    assert kde.log_density(conditioned, here)[0] > kde.log_floor_ + 20
+    # The other side's mode is left only the prior's small share.
+    assert kde.log_density(conditioned, here)[0] > kde.log_density(conditioned, there)[0] + 10
+    assert np.exp(conditioned.prior_log_weight) < 1e-3
+
+
+def test_a_query_far_from_every_training_point_gets_the_prior():
+    """An expert asked about a situation it never saw falls back to the spread of all outcomes."""
+    kde = bimodal_kde()
+    far = kde.condition(np.array([40.0]))  # the training data span [-1, 1]: ~800 bandwidths away
+    assert np.exp(far.prior_log_weight) == pytest.approx(1.0)
+    candidates = np.zeros((3, 6))
+    candidates[:, 2] = [-0.3, 0.0, 0.3]
+    Y = kde.Y_
+    sd = np.maximum(np.sqrt(np.mean(Y**2, axis=0)), kde.y_bandwidth_)
+    expected = [np.sum(-0.5 * (c / sd) ** 2 - np.log(sd * np.sqrt(2 * np.pi))) for c in candidates]
+    np.testing.assert_allclose(kde.log_density(far, candidates), expected, rtol=1e-9)
+    # Both modes alike: the prior does not know about the side.
+    assert kde.log_density(far, candidates)[0] == pytest.approx(kde.log_density(far, candidates)[2])
 
 
 def test_mode_is_the_densest_outcome_not_the_nearest_neighbour():
@@ -119,7 +137,7 @@ def test_angle_differences_wrap_around_pi():
     eps = 0.01
     Y = np.zeros((1, 6))
     Y[0, 2] = -np.pi + eps
-    kde = ConditionalKDE(x_bandwidth=1.0, y_bandwidth=[0.05] * 3 + [0.01] * 3)
+    kde = ConditionalKDE(x_bandwidth=1.0, prior_distance=np.inf, y_bandwidth=[0.05] * 3 + [0.01] * 3)
     kde.fit(np.zeros((1, 1)), Y)
     conditioned = kde.condition(np.zeros(1))
     yaws = np.array([np.pi - eps, -np.pi + 3 * eps, 0.0])
@@ -150,7 +168,7 @@ def test_density_integrates_to_one_on_a_2d_reduced_case():
 def test_density_integrates_to_one_on_a_1d_slice():
     """One kernel: the density along yaw (others at the centre) integrates to the other factors."""
     Y = np.array([[0.0, 0.0, 3.0, 0.0, 0.0, 0.0]])
-    kde = ConditionalKDE(x_bandwidth=1.0, y_bandwidth=Y_BANDWIDTH).fit(np.zeros((1, 1)), Y)
+    kde = ConditionalKDE(x_bandwidth=1.0, prior_distance=np.inf, y_bandwidth=Y_BANDWIDTH).fit(np.zeros((1, 1)), Y)
     conditioned = kde.condition(np.zeros(1))
     candidates = np.zeros((2000, 6))
     candidates[:, 2] = np.linspace(-np.pi, np.pi, 2001)[:-1]
@@ -199,7 +217,7 @@ def test_samples_follow_the_weighted_neighbours():
 
 def test_sample_noise_has_the_kernel_bandwidth_and_wraps_angles():
     Y = np.array([[0.0, 0.0, np.pi - 0.01, 0.0, 0.0, 0.0]])
-    kde = ConditionalKDE(x_bandwidth=1.0, y_bandwidth=Y_BANDWIDTH).fit(np.zeros((1, 1)), Y)
+    kde = ConditionalKDE(x_bandwidth=1.0, prior_distance=np.inf, y_bandwidth=Y_BANDWIDTH).fit(np.zeros((1, 1)), Y)
     draws = kde.sample(kde.condition(np.zeros(1)), 20_000, rng=np.random.default_rng(5))
     assert np.all((draws[:, :3] > -np.pi) & (draws[:, :3] <= np.pi))
     assert np.mean(draws[:, 2] < 0) > 0.4  # about half the yaw draws wrapped past pi
@@ -221,7 +239,8 @@ def test_sample_is_deterministic_with_a_seed():
 
 def test_sklearn_parameters_are_stored_unchanged():
     params = dict(
-        x_bandwidth=[0.1, 0.2], y_bandwidth=0.5, n_neighbours=5, angle_dims=(2,), floor_distance=4.0
+        x_bandwidth=[0.1, 0.2], y_bandwidth=0.5, n_neighbours=5, angle_dims=(2,), floor_distance=4.0,
+        prior_distance=2.0,
     )
     kde = ConditionalKDE(**params)
     assert kde.get_params() == params

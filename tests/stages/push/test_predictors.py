@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from stages.common import metrics
+from stages.common import metrics, se3
 from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor
-from stages.push.experts import ExpertPredictor
+from stages.push.experts import SHAPE_HEADINGS, ExpertPredictor, training_samples, turned_about
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
 from stages.push.physics import PhysicsPredictor
@@ -96,3 +96,17 @@ def test_regression_learns_the_pushes_it_was_given(boxes):
         learned.append(error(trial, predicted)["E_av"])
         static.append(error(trial, np.repeat(trial.T_world_object[:1], len(predicted), axis=0))["E_av"])
     assert np.mean(learned) < 0.8 * np.mean(static)
+
+
+def test_turning_a_level_slide_about_up_turns_its_direction_only():
+    slide = se3.from_euler6([0.0, 0.0, 0.1, 0.003, 0.0, 0.0])
+    turned = turned_about(slide[None], np.array([[0.0, 0.0, 1.0]]), np.pi / 2)[0]
+    np.testing.assert_allclose(se3.to_euler6(turned), [0.0, 0.0, 0.1, 0.0, 0.003, 0.0], atol=1e-12)
+
+
+def test_shape_samples_slide_every_way_alike(boxes):
+    """Whichever way the training pushes went, the shape experts see horizontal slides of every
+    heading, so on average they point nowhere."""
+    x, y = training_samples(boxes[0], 0.01)["shape"]
+    assert len(x) % SHAPE_HEADINGS == 0 and len(x) > 0
+    assert np.abs(y[:, 3:5].mean(axis=0)).max() < 1e-3 * np.abs(y[:, 3:5]).mean()
