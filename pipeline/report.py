@@ -8,6 +8,7 @@ always be regenerated from what the run recorded (`dexter report DIR`).
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import read_table
 
 TEMPLATES = PROJECT_ROOT / "dashboards" / "reports"
+PAPER_TABLE = PROJECT_ROOT / "datasets" / "reference" / "push_paper_table1.csv"
 PLACEHOLDER = re.compile(r"\{\{([a-z_]+)(?::([a-z_]+))?\}\}")
 
 
@@ -53,6 +55,9 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
     if name == "figures":
         figures = sorted((run_dir / "figures").glob("*.png"))
         return "\n\n".join(f"![{f.stem}](figures/{f.name})" for f in figures) or "*(no figures)*"
+    if name == "paper":
+        path = run_dir / "tables" / "push_summary.parquet"
+        return paper_comparison(read_table(path, "push_summary")) if path.is_file() else "*(no push_summary table)*"
     if name == "behaviour":
         path = run_dir / "tables" / "trials.parquet"
         return behaviour_counts(read_table(path, "trials")) if path.is_file() else "*(no trials table)*"
@@ -70,7 +75,9 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
 def markdown_table(frame: pd.DataFrame, digits: int = 4) -> str:
     """A pipe table with floats rounded to `digits` significant places."""
     def cell(value) -> str:
-        return f"{value:.{digits}g}" if isinstance(value, float) else str(value)
+        if isinstance(value, float):
+            return "—" if math.isnan(value) else f"{value:.{digits}g}"
+        return str(value)
 
     header = "| " + " | ".join(frame.columns) + " |"
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
@@ -102,3 +109,20 @@ def _stages(manifest: dict) -> str:
             f"{timings.get('stages_run', 0)} stages run, {timings.get('cache_hits', 0)} cache hits, "
             f"{timings.get('wall_seconds', 0)} s wall time.\n\n")
     return head + (markdown_table(pd.DataFrame(rows)) if rows else "*(no stages)*")
+
+
+def paper_comparison(summary: pd.DataFrame) -> str:
+    """Our largest training size beside the paper's Table I, predictor by predictor."""
+    paper = pd.read_csv(PAPER_TABLE)
+    largest = summary[summary["train_trials"] == summary["train_trials"].max()]
+    rows = []
+    for ours in largest.itertuples():
+        theirs = paper[(paper["experiment"] == ours.experiment) & (paper["predictor"] == ours.predictor)]
+        row = {"predictor": ours.predictor, "train_trials": ours.train_trials}
+        for column in ("E_av", "E_av_norm", "E_f", "E_f_norm"):
+            row[f"{column} ours"] = getattr(ours, column)
+            row[f"{column} paper"] = float(theirs[column].iloc[0]) if len(theirs) else float("nan")
+        rows.append(row)
+    if not rows:
+        return "*(no results)*"
+    return markdown_table(pd.DataFrame(rows)) + "\n\nPaper: Table I of the push paper, as printed (—: not reported)."
