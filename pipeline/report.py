@@ -115,14 +115,18 @@ def paper_comparison(summary: pd.DataFrame) -> str:
     """Our largest training size beside the paper's Table I, predictor by predictor."""
     paper = pd.read_csv(PAPER_TABLE)
     largest = summary[summary["train_trials"] == summary["train_trials"].max()]
+    if largest.empty:
+        return "*(no results)*"
+    if not set(largest["experiment"]) & set(paper["experiment"]):
+        return f"*(experiment {', '.join(sorted(set(largest['experiment'])))} is not in the paper's Table I)*"
     rows = []
     for ours in largest.itertuples():
         theirs = paper[(paper["experiment"] == ours.experiment) & (paper["predictor"] == ours.predictor)]
-        row = {"predictor": ours.predictor, "train_trials": ours.train_trials}
+        found = len(theirs) > 0
+        row = {"predictor": ours.predictor, "train_trials ours": ours.train_trials,
+               "train_trials paper": float(theirs["train_trials"].iloc[0]) if found else float("nan")}
         for column in ("E_av", "E_av_norm", "E_f", "E_f_norm"):
             row[f"{column} ours"] = getattr(ours, column)
-            row[f"{column} paper"] = float(theirs[column].iloc[0]) if len(theirs) else float("nan")
+            row[f"{column} paper"] = float(theirs[column].iloc[0]) if found else float("nan")
         rows.append(row)
-    if not rows:
-        return "*(no results)*"
     return markdown_table(pd.DataFrame(rows)) + "\n\nPaper: Table I of the push paper, as printed (—: not reported)."

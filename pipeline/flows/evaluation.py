@@ -21,16 +21,21 @@ def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment:
     inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
     available = training_count(tables["tables/trials.parquet"], train_dataset)
     sizes = sorted({min(size, available) for size in (train_sizes or [available])}, reverse=True)
-    common = {"experiment": experiment, "finger_radius": finger_radius, "train_dataset": train_dataset,
-              "settings": settings}
+    # Each stage gets only what it reads, so a change to one predictor's settings recomputes its
+    # stages alone.
+    def own(name: str) -> dict:
+        chosen = {name: settings[name]} if name in (settings or {}) else None
+        return {"experiment": experiment, "predictor": name, "finger_radius": finger_radius,
+                "train_dataset": train_dataset, "settings": chosen}
+
+    design = {"test_dataset": test_dataset} if test_dataset is not None else {"folds": folds}
     # The largest (slowest) parts first, so that the workers finish together.
     parts = [(name, size) for size in sizes for name in predictors]
     predicted = [ctx.submit(f"predict[{name}@{size}]", predict_push,
-                            {**common, "predictor": name, "train_trials": size, "folds": folds, "n_points": n_points,
-                             "seed": seed, "test_dataset": test_dataset,
+                            {**own(name), **design, "train_trials": size, "n_points": n_points, "seed": seed,
                              "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint},
                             inputs) for name, size in parts]
-    models = [ctx.submit(f"model[{name}]", fit_model, {**common, "predictor": name, "train_trials": sizes[0]}, inputs)
+    models = [ctx.submit(f"model[{name}]", fit_model, {**own(name), "train_trials": sizes[0]}, inputs)
               for name in predictors]
     outputs = ctx.wait(predicted, label="predict")
     ctx.wait(models, label="model")

@@ -36,7 +36,7 @@ from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor  # 
 from stages.push.physics import PhysicsPredictor  # noqa: E402
 from stages.push.predictor import PushPredictor  # noqa: E402
 from stages.push.regression import RegressionPredictor  # noqa: E402
-from stages.push.simulate import SAMPLE_HZ  # noqa: E402
+from stages.push.simulate import DEFAULT_DATASET, SAMPLE_HZ  # noqa: E402
 from stages.push.trials import PushTrial, load_trials  # noqa: E402
 from stages.push.violations import count_violations  # noqa: E402
 
@@ -70,9 +70,9 @@ def make_predictor(name: str, finger_radius: float, settings: dict | None = None
 
 
 def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
-                 folds: int, n_points: int, seed: int, finger_radius: float, train_dataset: str = "pushes",
-                 test_dataset: str | None = None, settings: dict | None = None, rerun_trials: int = 0,
-                 blueprint: dict | None = None) -> dict:
+                 n_points: int, seed: int, finger_radius: float, folds: int = 10,
+                 train_dataset: str = DEFAULT_DATASET, test_dataset: str | None = None,
+                 settings: dict | None = None, rerun_trials: int = 0, blueprint: dict | None = None) -> dict:
     """Stage `predict[PREDICTOR@N]`: one predictor at one training-set size, over every fold.
 
     Writes `parts/errors-PREDICTOR@N.parquet` (a `prediction_errors` row per test push),
@@ -84,7 +84,7 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
         train_trials: the first N trials of the training data (the paper's 9/90/900); None for all.
         train_dataset: the trials to learn from (their `dataset` column).
         test_dataset: the trials to test on, a transfer experiment; None for cross-validation
-            with `folds` folds over the training trials.
+            with `folds` folds over the training trials (`folds` is ignored for transfer).
         n_points: points sampled in each object model for the metric.
         settings: constructor keyword arguments per predictor name.
     """
@@ -117,8 +117,9 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
 
 
 def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
-              finger_radius: float, train_dataset: str = "pushes", settings: dict | None = None) -> dict:
-    """Stage `model[PREDICTOR]`: the predictor fitted on all the training trials, kept as
+              finger_radius: float, train_dataset: str = DEFAULT_DATASET, settings: dict | None = None) -> dict:
+    """Stage `model[PREDICTOR]`: the predictor fitted on the first `train_trials` training trials
+    (None: all; the flows pass their largest size), kept as
     `models/EXPERIMENT-PREDICTOR.joblib`. The fold models only measure; this is the one to use on
     new pushes (`joblib.load`)."""
     train, _ = _datasets(inputs, train_dataset, None)
@@ -220,7 +221,7 @@ def _log_prediction(rec: Recording, trial: PushTrial, predictor: str, predicted:
     rec.pose_series(f"{root}/{predictor}", steps, times, *se3.to_pos_quat(predicted))
 
 
-def plot_error_curves(curves: dict[str, list[np.ndarray]], path: Path, title: str) -> None:
+def plot_error_curves(curves: dict[str, np.ndarray], path: Path, title: str) -> None:
     """Mean E_t over held-out pushes against time, one line per predictor, interquartile band."""
     figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     for name, series in curves.items():

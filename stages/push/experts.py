@@ -32,7 +32,8 @@ SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned abou
 
 
 def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per expert, the (conditioning, outcome) pairs of one observed trial, one per step.
+    """Per expert, the (conditioning, outcome) pairs of one observed trial: one per step for the
+    global and local experts, SHAPE_HEADINGS per shape frame and touching step for the shape expert.
 
     The shape experts learn only from steps where the finger touches the object: they say how
     parts can move against the table when the object is pushed, in every horizontal direction
@@ -50,8 +51,9 @@ def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[
     shape_x = frames.shape_features(T[:-1][touching], T_B_S)
     shape_motion = frames.motion_in_frames(body[touching][:, None], T_B_S[None])
     up = -shape_x[..., :3]  # the world's up direction seen from each shape frame
-    shape_x, shape_y = np.repeat(shape_x[None], SHAPE_HEADINGS, axis=0), np.stack(
-        [se3.to_euler6(turned_about(shape_motion, up, 2.0 * np.pi * j / SHAPE_HEADINGS)) for j in range(SHAPE_HEADINGS)])
+    headings = 2.0 * np.pi * np.arange(SHAPE_HEADINGS) / SHAPE_HEADINGS
+    shape_x = np.repeat(shape_x[None], SHAPE_HEADINGS, axis=0)
+    shape_y = np.stack([se3.to_euler6(turned_about(shape_motion, up, heading)) for heading in headings])
     return {
         "global": (frames.global_features(T[:-1], finger[:-1], finger[1:], yaw), se3.to_euler6(body)),
         "local": (frames.local_features(T_B_Bl, gap, T[:-1], finger[:-1], finger[1:]),

@@ -7,7 +7,7 @@ hand because no library offers a conditional KDE whose outcomes are rigid motion
 the outcome is a motion encoded as ``(roll, pitch, yaw, x, y, z)``, whose angle
 differences must wrap around, and the estimator must be cheap enough to be
 evaluated for a whole differential-evolution population at every step of a
-150-step prediction (~6 ms per step with ~135,000 kernels per expert).
+150-step prediction (every expert of a step is judged in one call per generation).
 
 The density is
 
@@ -52,7 +52,8 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
 
 
 class Conditioned(NamedTuple):
-    """A conditional density p(y | x) for one fixed ``x``: a weighted set of kernels.
+    """A conditional density p(y | x) for one fixed ``x`` (or a stack of them): a weighted set
+    of kernels and the prior's share.
 
     It carries its expert's outcome kernel, so conditionals of different experts can be
     `concatenate`d and judged in one `log_density` call: the product of experts evaluates
@@ -144,7 +145,8 @@ def log_density(conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray
 
 
 class ConditionalKDE(BaseEstimator):
-    """Conditional density p(y | x) ∝ Σ_i K_x(x, x_i) K_y(y, y_i) with Gaussian product kernels.
+    """Conditional density p(y | x) ∝ Σ_i K_x(x, x_i) K_y(y, y_i) + eps N(y; 0, S) with Gaussian
+    product kernels and a prior pseudo-count (see the module docstring).
 
     Args:
         x_bandwidth: standard deviation of the conditioning kernel, a scalar or one
@@ -155,8 +157,9 @@ class ConditionalKDE(BaseEstimator):
             ``(roll, pitch, yaw, x, y, z)``.
         n_neighbours: how many training points nearest to ``x`` (in conditioning
             space scaled by ``x_bandwidth``) form the conditional density; their
-            weights are normalised among themselves. 32 is what lets four experts
-            of 135,000 kernels predict 150 steps in about a second on one core.
+            weights are normalised among themselves and the prior. Every conditional
+            has exactly this many (padded with weightless copies when the training
+            set is smaller), so those of different experts stack.
         angle_dims: outcome dimensions that are angles; their differences wrap to
             ``(-pi, pi]``. The kernel is then a Gaussian on the wrapped difference,
             which is normalised on the circle to within the (negligible) Gaussian
@@ -222,8 +225,9 @@ class ConditionalKDE(BaseEstimator):
     def condition(self, x: ArrayLike) -> Conditioned:
         """Fixes the conditioning vector: finds its neighbours and their normalised weights.
 
-        Weights are normalised in log space, so a query far from every training point
-        still gets well-defined weights (its nearest neighbours dominate) instead of 0/0.
+        Weights are normalised in log space together with the prior's pseudo-count, so a
+        query far from every training point gets its density from the prior (or, with the
+        prior disabled, from its nearest neighbours) instead of 0/0.
 
         Args:
             x: ``(d,)`` conditioning vector, or ``(M, d)`` for a stack of M conditionals.
@@ -235,6 +239,10 @@ class ConditionalKDE(BaseEstimator):
         k = min(self.n_neighbours, len(self.Y_))
         distance, index = self.tree_.query(x / self.x_bandwidth_, k=[*range(1, k + 1)])
         log_kx = -0.5 * distance**2
+        if k < self.n_neighbours:  # pad with weightless copies of the nearest
+            pad = [(0, 0)] * (x.ndim - 1) + [(0, self.n_neighbours - k)]
+            index = np.pad(index, pad, mode="edge")
+            log_kx = np.pad(log_kx, pad, constant_values=-np.inf)
         log_total = np.logaddexp(_logsumexp_last(log_kx), self.log_prior_count_)
         log_weights = log_kx - log_total[..., None]
         # Built dimension-major, so that log_density's dimension-major view of it is contiguous.
@@ -254,6 +262,8 @@ class ConditionalKDE(BaseEstimator):
         independent).
         """
         X_cond, Y = _as_2d(X_cond, "X_cond"), _as_2d(Y, "Y")
+        if len(Y) == 0 or len(X_cond) != len(Y):
+            raise ValueError(f"need N >= 1 matching rows, got {len(X_cond)} and {len(Y)}")
         total = 0.0
         for start in range(0, len(Y), 4096):  # bounded memory: (4096, k, d_y) neighbour outcomes
             chunk = slice(start, start + 4096)

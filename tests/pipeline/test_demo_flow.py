@@ -1,9 +1,7 @@
 """The demo flow end to end: outputs, caching across runs, re-processing, runners, independent readers."""
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd

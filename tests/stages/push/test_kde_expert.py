@@ -308,3 +308,16 @@ def test_grid_search_by_held_out_likelihood_prefers_a_bandwidth_near_the_noise()
     search = GridSearchCV(ConditionalKDE(x_bandwidth=0.05, angle_dims=()),
                           {"y_bandwidth": [0.01, 0.07, 0.5]}, cv=KFold(4, shuffle=True, random_state=0)).fit(X, Y)
     assert search.best_params_["y_bandwidth"] == 0.07
+
+
+def test_a_small_training_set_pads_to_the_neighbour_count_and_still_stacks():
+    X, Y = tiny_set(n=3)
+    small = fitted(X, Y, n_neighbours=5)
+    conditioned = small.condition(X[0])
+    assert conditioned.outcomes.shape == (5, 6) and np.isneginf(conditioned.log_weights).sum() == 2
+    y = Y[:1] + 0.01
+    expected = slow_log_density(X, Y, X[0], y[0], X_BANDWIDTH, Y_BANDWIDTH, k=3)
+    assert small.log_density(conditioned, y)[0] == pytest.approx(expected)
+    big = fitted(*tiny_set(n=10), n_neighbours=5)
+    stacked = concatenate([conditioned, big.condition(X[0])])
+    assert log_density(stacked, np.stack([y, y]))[0, 0] == pytest.approx(expected)
