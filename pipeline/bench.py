@@ -19,7 +19,7 @@ from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
 from stages.push.plans import TRIAL_SECONDS
 from stages.push.simulate import simulate_batch
-from stages.push.trials import load_trials
+from stages.push.trials import PushTrial, load_trials
 from stages.push.world import WorldParams
 
 
@@ -70,10 +70,7 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
     Learns from the tables of `from_dir` (any push run), or from `poe_trials` pushes simulated now
     on two workers; three held-out pushes are predicted and timed.
     """
-    with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
-        tables = Path(from_dir) / "tables" if from_dir else _simulated_tables(Path(scratch), poe_trials, object)
-        trials = load_trials(read_table(tables / "push_steps.parquet", "push_steps"),
-                             read_table(tables / "trials.parquet", "trials"))
+    trials = _training_pushes(from_dir, poe_trials, object)
     train, test = trials[:-3], trials[-3:]
     rows = []
     for name, experts in (("single_expert", ("global",)), ("multi_expert", ("global", "local", "shape"))):
@@ -93,11 +90,18 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
 def bench_kde_bandwidth(bandwidth_trials: int = 90, from_dir: Path | None = None,
                         object: str = "polyflap") -> list[dict]:
     """Held-out log-likelihood of the experts' fixed bandwidths against ×0.5 and ×2 (grouped 5-fold)."""
+    return bandwidth_likelihoods(_training_pushes(from_dir, bandwidth_trials, object))
+
+
+def _training_pushes(from_dir: Path | None, count: int, object: str) -> list[PushTrial]:
+    """The training pushes of a run's tables (its `train` data set if it has one), or `count`
+    random pushes of `object` simulated now."""
     with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
-        tables = Path(from_dir) / "tables" if from_dir else _simulated_tables(Path(scratch), bandwidth_trials, object)
-        trials = load_trials(read_table(tables / "push_steps.parquet", "push_steps"),
-                             read_table(tables / "trials.parquet", "trials"))
-    return bandwidth_likelihoods(trials)
+        tables = Path(from_dir) / "tables" if from_dir else _simulated_tables(Path(scratch), count, object)
+        trials = read_table(tables / "trials.parquet", "trials")
+        if "train" in set(trials["dataset"]):
+            trials = trials[trials["dataset"] == "train"]
+        return load_trials(read_table(tables / "push_steps.parquet", "push_steps"), trials)
 
 
 def _simulated_tables(folder: Path, count: int, object: str) -> Path:

@@ -180,7 +180,10 @@ def bandwidth_likelihoods(trials: list[PushTrial], scales=(0.5, 1.0, 2.0), finge
         pairs = [(y, x) for y in scales for x in scales]
         grid = [{"y_bandwidth": [tuple(np.multiply(MOTION_BANDWIDTH, y))],
                  "x_bandwidth": [tuple(np.multiply(x_bandwidth, x))]} for y, x in pairs]
-        search = GridSearchCV(ConditionalKDE(), grid, cv=GroupKFold(min(folds, len(trials)))).fit(X, Y, groups=groups)
+        distinct = len(np.unique(groups))
+        if distinct < 2:
+            raise ValueError(f"the {name} expert needs samples from at least 2 pushes, got {distinct}")
+        search = GridSearchCV(ConditionalKDE(), grid, cv=GroupKFold(min(folds, distinct))).fit(X, Y, groups=groups)
         scores = search.cv_results_
         for i, (y, x) in enumerate(pairs):
             rows.append({"expert": name, "samples": len(X), "outcome scale": y, "conditioning scale": x,
