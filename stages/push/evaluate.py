@@ -236,15 +236,18 @@ def plot_error_curves(curves: dict[str, np.ndarray], path: Path, title: str) -> 
 
 
 def plot_learning_curves(summary: pd.DataFrame, path: Path, title: str) -> None:
-    """E_av^norm against training-set size per predictor (the paper's Figs. 8 and 10)."""
+    """E_av^norm against training-set size per predictor (the paper's Figs. 8 and 10), with the
+    standard error of the mean over test pushes: the spread between pushes is wide, but the means
+    are what the paper compares."""
     figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     for name, rows in summary.groupby("predictor", sort=False):
         rows = rows.sort_values("train_trials")
-        axis.errorbar(rows["train_trials"], rows["E_av_norm"], yerr=rows["E_av_norm_std"], marker="o", capsize=3,
+        sem = rows["E_av_norm_std"] / np.sqrt(rows["n_test"])
+        axis.errorbar(rows["train_trials"], rows["E_av_norm"], yerr=sem, marker="o", capsize=3,
                       label=name, color=COLORS.get(name))
     axis.set_xscale("log")
     axis.set_xlabel("training trials")
-    axis.set_ylabel("$E_{av}^{norm}$")
+    axis.set_ylabel("$E_{av}^{norm}$ (mean ± s.e.m.)")
     _finish(figure, axis, title, path)
 
 
