@@ -155,8 +155,12 @@ _ERROR_FIELDS = [
     field("E_f", pa.float64(), "m", "point error at the final step (Eq. 16)"),
     field("E_f_norm", pa.float64(), "1", "final-step point error over the final range R_T (Eq. 16)"),
 ]
-_VIOLATIONS = field("violations", pa.int64(), "1",
-                    "predicted steps that break impenetrability: finger inside the object or object below the table")
+_VIOLATIONS = [
+    field("violations", pa.int64(), "1",
+          "predicted steps that break impenetrability: finger inside the object or object below the table"),
+    field("finger_violations", pa.int64(), "1", "predicted steps with the finger inside the object"),
+    field("ground_violations", pa.int64(), "1", "predicted steps with the object below the table"),
+]
 
 PREDICTION_ERRORS = table(
     "prediction_errors",
@@ -169,7 +173,7 @@ PREDICTION_ERRORS = table(
         field("fold", pa.int32(), "", "cross-validation fold"),
         field("trial", pa.int32(), "", "test trial id"),
         *_ERROR_FIELDS,
-        _VIOLATIONS,
+        *_VIOLATIONS,
     ],
 )
 
@@ -184,7 +188,7 @@ PUSH_RESULTS = table(
         field("fold", pa.int32(), "", "cross-validation fold"),
         field("n_test", pa.int32(), "1", "test trials in the fold"),
         *_ERROR_FIELDS,
-        _VIOLATIONS,
+        *_VIOLATIONS,
     ],
 )
 
@@ -201,6 +205,6 @@ PUSH_SUMMARY = table(
         *_ERROR_FIELDS,
         field("E_av_std", pa.float64(), "m", "standard deviation over test trials of E_av"),
         field("E_av_norm_std", pa.float64(), "1", "standard deviation over test trials of E_av_norm"),
-        _VIOLATIONS,
+        *_VIOLATIONS,
     ],
 )

@@ -96,7 +96,8 @@ def from_euler6(v: ArrayLike) -> np.ndarray:
     small batches the product of experts converts at every optimiser generation.
     """
     v = _as_array(v, (6,), "v")
-    (cx, cy, cz), (sx, sy, sz) = np.cos(np.moveaxis(v[..., :3], -1, 0)), np.sin(np.moveaxis(v[..., :3], -1, 0))
+    cos, sin = np.cos(v[..., :3]), np.sin(v[..., :3])
+    cx, cy, cz, sx, sy, sz = cos[..., 0], cos[..., 1], cos[..., 2], sin[..., 0], sin[..., 1], sin[..., 2]
     T = np.zeros((*v.shape[:-1], 4, 4))
     T[..., 0, 0], T[..., 0, 1], T[..., 0, 2] = cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx
     T[..., 1, 0], T[..., 1, 1], T[..., 1, 2] = sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx
@@ -114,11 +115,20 @@ def to_euler6(T: ArrayLike, assume_valid: bool = False) -> np.ndarray:
 
     Args:
         assume_valid: the rotation parts are known to be orthonormal (e.g. products of
-            rotations), so scipy skips re-orthonormalising them: several times faster.
+            rotations): the angles are then read off the matrix in closed form, several
+            times faster than through scipy, which first re-orthonormalises. Away from
+            gimbal lock both agree to rounding.
     """
     T = _as_transform(T)
-    angles = _rotation_of(T[..., :3, :3], assume_valid).as_euler(_EULER_SEQ)
-    return np.concatenate([angles.reshape(*T.shape[:-2], 3), T[..., :3, 3]], axis=-1)
+    if not assume_valid:
+        angles = _rotation_of(T[..., :3, :3]).as_euler(_EULER_SEQ).reshape(*T.shape[:-2], 3)
+        return np.concatenate([angles, T[..., :3, 3]], axis=-1)
+    v = np.empty((*T.shape[:-2], 6))
+    v[..., 0] = np.arctan2(T[..., 2, 1], T[..., 2, 2])
+    v[..., 1] = np.arctan2(-T[..., 2, 0], np.hypot(T[..., 0, 0], T[..., 1, 0]))
+    v[..., 2] = np.arctan2(T[..., 1, 0], T[..., 0, 0])
+    v[..., 3:] = T[..., :3, 3]
+    return v
 
 
 def compose(*transforms: ArrayLike) -> np.ndarray:

@@ -41,6 +41,7 @@ from stages.push.trials import PushTrial, load_trials  # noqa: E402
 from stages.push.violations import count_violations  # noqa: E402
 
 ERRORS = ["E_av", "E_av_norm", "E_f", "E_f_norm"]
+VIOLATIONS = ["violations", "finger_violations", "ground_violations"]
 COLORS = {"static": (0.6, 0.6, 0.6), "constant_velocity": (0.9, 0.5, 0.1), "physics": (0.2, 0.4, 1.0),
           "regression": (0.9, 0.2, 0.8), "single_expert": (1.0, 0.9, 0.1), "multi_expert": (0.1, 0.9, 0.2)}
 
@@ -107,7 +108,7 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
                     _log_prediction(rec, trial, predictor, predicted)
                 rows.append({"experiment": experiment, "train_trials": size, "predictor": predictor, "fold": fold,
                              "trial": trial.trial, **metrics.trajectory_errors(predicted, truth, cloud),
-                             "violations": count_violations(trial.model, predicted, trial.finger, finger_radius)})
+                             **count_violations(trial.model, predicted, trial.finger, finger_radius)})
     errors = pd.DataFrame(rows)
     write_table(errors, out_dir / "parts" / f"errors-{name}.parquet", "prediction_errors")
     with AtomicFile(out_dir / "parts" / f"curves-{name}.npy") as out:
@@ -189,7 +190,7 @@ def fold_results(errors: pd.DataFrame) -> pd.DataFrame:
     grouped = errors.groupby(["experiment", "train_trials", "predictor", "fold"], sort=False)
     table = grouped[ERRORS].mean()
     table["n_test"] = grouped.size()
-    table["violations"] = grouped["violations"].sum()
+    table[VIOLATIONS] = grouped[VIOLATIONS].sum()
     return table.reset_index()
 
 
@@ -204,7 +205,7 @@ def summarise(errors: pd.DataFrame) -> pd.DataFrame:
     table["E_av_norm_std"] = grouped["E_av_norm"].std(ddof=0)
     table["folds"] = grouped["fold"].nunique()
     table["n_test"] = grouped.size()
-    table["violations"] = grouped["violations"].sum()
+    table[VIOLATIONS] = grouped[VIOLATIONS].sum()
     return table.reset_index()
 
 

@@ -27,6 +27,7 @@ MOTION_BANDWIDTH = (0.01, 0.01, 0.01, 0.001, 0.001, 0.001)  # rad, rad, rad, m, 
 GLOBAL_BANDWIDTH = frames.GLOBAL_FEATURE_SCALES
 LOCAL_BANDWIDTH = (0.003, 0.001, 0.001, 0.001)  # gap (m), finger motion in the local frame (m)
 SHAPE_BANDWIDTH = (0.05, 0.05, 0.05, 0.003)  # gravity direction (1), height above the table (m)
+CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
 SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned about the up axis in steps of 45°
 
@@ -109,14 +110,13 @@ class ExpertPredictor(PushPredictor):
         if unknown or "global" not in self.experts:
             raise ValueError(f"experts must include 'global' and be among global, local, shape; got {self.experts}")
         samples = [training_samples(trial, self.finger_radius) for trial in trials]
-        bandwidths = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
         self.experts_ = {}
         for name in self.experts:
             X = np.concatenate([s[name][0] for s in samples])
             Y = np.concatenate([s[name][1] for s in samples])
-            self.experts_[name] = ConditionalKDE(x_bandwidth=bandwidths[name], y_bandwidth=MOTION_BANDWIDTH,
-                                                 n_neighbours=self.n_neighbours,
-                                                 prior_distance=self.prior_distance).fit(X, Y)
+            self.experts_[name] = ConditionalKDE(
+                x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=MOTION_BANDWIDTH,
+                n_neighbours=self.n_neighbours, prior_distance=self.prior_distance).fit(X, Y)
         return super().fit(trials)
 
     def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray) -> np.ndarray:
@@ -144,8 +144,8 @@ class ExpertPredictor(PushPredictor):
         everyone = concatenate([global_] + [c for _, c in attached])
 
         def log_product(candidates: np.ndarray) -> np.ndarray:
-            motions = frames.motion_in_frames(se3.from_euler6(candidates)[:, None], T_B_X[None], T_X_B[None])
-            in_frames = np.concatenate([candidates[None], np.moveaxis(se3.to_euler6(motions, assume_valid=True), 1, 0)])
+            motions = frames.motion_in_frames(se3.from_euler6(candidates)[None], T_B_X[:, None], T_X_B[:, None])
+            in_frames = np.concatenate([candidates[None], se3.to_euler6(motions, assume_valid=True)])
             return log_density(everyone, in_frames).sum(axis=0)
 
         # Every expert's neighbours, seen as object motions, bound the search and seed it.
@@ -171,9 +171,8 @@ def bandwidth_likelihoods(trials: list[PushTrial], scales=(0.5, 1.0, 2.0), finge
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
     samples = [training_samples(trial, finger_radius) for trial in trials]
-    bandwidths = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
     rows = []
-    for name, x_bandwidth in bandwidths.items():
+    for name, x_bandwidth in CONDITIONING_BANDWIDTHS.items():
         X = np.concatenate([s[name][0] for s in samples])
         Y = np.concatenate([s[name][1] for s in samples])
         groups = np.concatenate([np.full(len(s[name][0]), i) for i, s in enumerate(samples)])

@@ -123,11 +123,11 @@ def log_density(conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray
         raise ValueError(f"Y_candidates must have shape {(*batch, 'P', d_y)}, got {Y_candidates.shape}")
     # Dimension-major (d_y, ..., P, k) blocks: numpy reduces and broadcasts over a long
     # contiguous trailing axis far faster than over a trailing axis of length 6.
-    candidates_t = np.ascontiguousarray(np.moveaxis(Y_candidates, -1, 0))
-    outcomes_t = np.moveaxis(conditioned.outcomes, -1, 0)
+    candidates_t = np.ascontiguousarray(_last_first(Y_candidates))
+    outcomes_t = _last_first(conditioned.outcomes)
     diff = candidates_t[..., :, None] - outcomes_t[..., None, :]
     angles = list(conditioned.angle_dims)
-    prior_mean_t = np.moveaxis(conditioned.prior_mean, -1, 0)[..., None]
+    prior_mean_t = _last_first(conditioned.prior_mean)[..., None]
     prior_diff = candidates_t - prior_mean_t
     # Differences of angles within ±pi/2 (every per-step motion) need no wrapping.
     if np.abs(candidates_t[angles]).max(initial=0.0) >= np.pi / 2 or \
@@ -135,11 +135,11 @@ def log_density(conditioned: Conditioned, Y_candidates: ArrayLike) -> np.ndarray
         diff[angles] = wrap_angle(diff[angles])
         prior_diff[angles] = wrap_angle(prior_diff[angles])
     diff *= diff
-    diff *= np.moveaxis(conditioned.half_precision, -1, 0)[..., None, None]
+    diff *= _last_first(conditioned.half_precision)[..., None, None]
     log_terms = conditioned.log_weights[..., None, :] - diff.sum(axis=0)
     log_kernels = _logsumexp_last(log_terms) + conditioned.log_norm[..., None]
     prior_diff *= prior_diff
-    prior_diff *= np.moveaxis(conditioned.prior_half_precision, -1, 0)[..., None]
+    prior_diff *= _last_first(conditioned.prior_half_precision)[..., None]
     log_prior = (conditioned.prior_log_weight + conditioned.prior_log_norm)[..., None] - prior_diff.sum(axis=0)
     return np.maximum(np.logaddexp(log_kernels, log_prior), conditioned.log_floor[..., None])
 
@@ -300,6 +300,12 @@ class ConditionalKDE(BaseEstimator):
         draws = centres + rng.normal(size=(n, self.Y_.shape[1])) * spread
         draws[:, self.angle_dims_] = wrap_angle(draws[:, self.angle_dims_])
         return draws
+
+
+def _last_first(a: np.ndarray) -> np.ndarray:
+    """View with the last axis moved to the front; `np.moveaxis` costs more than the small
+    arithmetic it precedes at every optimiser generation."""
+    return a.transpose(a.ndim - 1, *range(a.ndim - 1))
 
 
 def _logsumexp_last(a: np.ndarray) -> np.ndarray:

@@ -30,9 +30,10 @@ def signed_distance(part: Part, points: np.ndarray) -> np.ndarray:
     return outside + np.minimum(excess.max(axis=-1), 0.0)
 
 
-def violation_steps(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float,
-                    tolerance: float = TOLERANCE) -> np.ndarray:
-    """Per step (T,), whether a predicted pose breaks impenetrability.
+def violation_kinds(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float,
+                    tolerance: float = TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
+    """Per step (T,), whether a predicted pose puts the finger inside the object, and whether it
+    puts the object into the table.
 
     Args:
         model: the object.
@@ -46,12 +47,23 @@ def violation_steps(model: ObjectModel, T_world_object: np.ndarray, finger: np.n
         T_part_world = se3.inverse(T_world_object @ part.T_object_part)
         local = np.einsum("tij,tj->ti", T_part_world[:, :3, :3], finger) + T_part_world[:, :3, 3]
         distance = np.minimum(distance, signed_distance(part, local))
-    finger_inside = distance < finger_radius - tolerance
     vertices, _ = model.mesh()
     lowest = se3.transform_points(T_world_object, vertices)[..., 2].min(axis=-1)
-    return finger_inside | (lowest < -tolerance)
+    return distance < finger_radius - tolerance, lowest < -tolerance
 
 
-def count_violations(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float) -> int:
-    """Number of predicted steps after the start that break impenetrability."""
-    return int(violation_steps(model, T_world_object, finger, finger_radius)[1:].sum())
+def violation_steps(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float,
+                    tolerance: float = TOLERANCE) -> np.ndarray:
+    """Per step (T,), whether a predicted pose breaks impenetrability in either way."""
+    finger_inside, below_table = violation_kinds(model, T_world_object, finger, finger_radius, tolerance)
+    return finger_inside | below_table
+
+
+def count_violations(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray,
+                     finger_radius: float) -> dict[str, int]:
+    """Predicted steps after the start that break impenetrability: `violations` in either way,
+    `finger_violations` with the finger inside the object, `ground_violations` with the object
+    in the table (a step may count in both)."""
+    finger_inside, below_table = (kind[1:] for kind in violation_kinds(model, T_world_object, finger, finger_radius))
+    return {"violations": int((finger_inside | below_table).sum()), "finger_violations": int(finger_inside.sum()),
+            "ground_violations": int(below_table.sum())}

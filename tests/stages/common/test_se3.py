@@ -120,6 +120,15 @@ def test_euler6_round_trip(roll, pitch, yaw, position):
     np.testing.assert_allclose(se3.from_euler6(back), T, atol=ATOL)
 
 
+def test_euler6_of_valid_rotations_in_closed_form_matches_scipy():
+    rng = np.random.default_rng(3)
+    v = np.column_stack([rng.uniform(-np.pi, np.pi, 200), rng.uniform(-1.5, 1.5, 200),
+                         rng.uniform(-np.pi, np.pi, 200), rng.normal(size=(200, 3))])
+    T = se3.from_euler6(v).reshape(10, 20, 4, 4)
+    np.testing.assert_allclose(se3.to_euler6(T, assume_valid=True), se3.to_euler6(T), atol=1e-9)
+    np.testing.assert_allclose(se3.to_euler6(T, assume_valid=True).reshape(200, 6)[:, 1], v[:, 1], atol=1e-9)
+
+
 def test_euler6_at_gimbal_lock_still_reproduces_the_transform():
     T = se3.from_euler6([0.3, np.pi / 2, 0.5, 1.0, 2.0, 3.0])
     with pytest.warns(UserWarning, match="Gimbal lock"):

@@ -31,4 +31,5 @@ def test_finger_through_the_box_and_box_in_the_table_are_violations():
     poses = np.stack([resting, resting, resting, sunk])
     finger = np.array([[-0.2, 0.0, 0.05], [-0.11, 0.0, 0.05], [-0.05, 0.0, 0.05], [-0.3, 0.0, 0.05]])
     assert violation_steps(model, poses, finger, finger_radius=0.01).tolist() == [False, False, True, True]
-    assert count_violations(model, poses, finger, 0.01) == 2
+    assert count_violations(model, poses, finger, 0.01) == {"violations": 2, "finger_violations": 1,
+                                                            "ground_violations": 1}
