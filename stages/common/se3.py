@@ -211,3 +211,31 @@ def motion_in_body(T_I_At: ArrayLike, T_I_At1: ArrayLike) -> np.ndarray:
 def relative(T_I_X: ArrayLike, T_I_Y: ArrayLike) -> np.ndarray:
     """Pose of frame Y in frame X, ``T_X_Y = inv(T_I_X) @ T_I_Y``, from their poses in I."""
     return compose(inverse(T_I_X), T_I_Y)
+
+
+def power(T: ArrayLike, s: float) -> np.ndarray:
+    """``T**s``: the share `s` of a rigid motion along its screw, ``exp(s · log T)``.
+
+    ``power(T, 0.5)`` applied twice is ``T``; the tracker uses it to spread a motion predicted over
+    one predictor step across the camera frames within it.
+    """
+    T = _as_transform(T)
+    rotvec = _rotation_of(T[..., :3, :3]).as_rotvec().reshape(*T.shape[:-2], 3)
+    log_translation = np.einsum("...ij,...j->...i", np.linalg.inv(_left_jacobian(rotvec)), T[..., :3, 3])
+    scaled = s * rotvec
+    rotation = Rotation.from_rotvec(scaled.reshape(-1, 3)).as_matrix().reshape(*T.shape[:-2], 3, 3)
+    return _assemble(rotation, np.einsum("...ij,...j->...i", _left_jacobian(scaled), s * log_translation))
+
+
+def _left_jacobian(rotvec: np.ndarray) -> np.ndarray:
+    """SO(3)'s left Jacobian V(ω) = I + (1 − cos θ)/θ² [ω]× + (θ − sin θ)/θ³ [ω]×², which maps a
+    twist's translation to the motion's; series near θ = 0."""
+    theta = np.linalg.norm(rotvec, axis=-1)[..., None, None]
+    x, y, z = rotvec[..., 0], rotvec[..., 1], rotvec[..., 2]
+    zero = np.zeros_like(x)
+    skew = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+    small = theta < 1e-6
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    b = np.where(small, 1.0 / 6.0 - theta**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    return np.eye(3) + a * skew + b * skew @ skew

@@ -11,6 +11,9 @@ Eqs. (8b) and (12), and the product is maximised by differential evolution over 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import NamedTuple
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -126,6 +129,29 @@ class ExpertPredictor(PushPredictor):
         return super().predict_trajectory(model, T_world_object_0, finger)
 
     def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
+        step = self._step(model, T_world_object, finger, finger_next, yaw)
+        rng = getattr(self, "_rng", None)
+        if rng is None:  # a single step, outside a trajectory
+            rng = self._rng = np.random.default_rng(self.random_state)
+        best, _ = maximise_product([step.log_product], bounds_around(step.outcomes, MOTION_BANDWIDTH),
+                                   np.stack(step.guesses), rng=rng, popsize=self.popsize, maxiter=self.maxiter)
+        return T_world_object @ se3.from_euler6(best)
+
+    def sample_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw, n: int,
+                    rng: np.random.Generator | int | None = None, proposals: int = 4) -> np.ndarray:
+        """(n, 4, 4) object poses after one step, drawn from the product of experts rather than
+        its mode: `proposals` · n draws from the global expert, resampled by the other experts'
+        densities (importance sampling with the global expert as proposal)."""
+        rng = np.random.default_rng(rng)
+        step = self._step(model, T_world_object, finger, finger_next, yaw)
+        draws = self.experts_["global"].sample(step.global_, proposals * n, rng)
+        log_weights = step.log_product(draws) - log_density(step.global_, draws)
+        weights = np.exp(log_weights - log_weights.max())
+        chosen = rng.choice(len(draws), size=n, p=weights / weights.sum())
+        return np.asarray(T_world_object) @ se3.from_euler6(draws[chosen])
+
+    def _step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> "_Step":
+        """Every expert conditioned on one step's situation, and the product's log density."""
         T = np.asarray(T_world_object)[None]
         experts = self.experts_
         global_ = experts["global"].condition(frames.global_features(T, finger[None], finger_next[None], yaw)[0])
@@ -154,9 +180,14 @@ class ExpertPredictor(PushPredictor):
             in_frames = se3.from_euler6(c.outcomes.reshape(len(frame), -1, 6))
             outcomes.extend(se3.to_euler6(frame[:, None] @ in_frames @ se3.inverse(frame)[:, None]))
         guesses = [experts["global"].mode(global_)] + [outcome[0] for outcome in outcomes[1:]]
-        best, _ = maximise_product([log_product], bounds_around(outcomes, MOTION_BANDWIDTH), np.stack(guesses),
-                                   rng=self._rng, popsize=self.popsize, maxiter=self.maxiter)
-        return T_world_object @ se3.from_euler6(best)
+        return _Step(global_, log_product, outcomes, guesses)
+
+
+class _Step(NamedTuple):
+    global_: Conditioned
+    log_product: Callable[[np.ndarray], np.ndarray]
+    outcomes: list[np.ndarray]
+    guesses: list[np.ndarray]
 
 
 def bandwidth_likelihoods(trials: list[PushTrial], scales=(0.5, 1.0, 2.0), finger_radius: float = 0.01,

@@ -32,6 +32,14 @@ class Part:
     vertices: np.ndarray | None = None
     faces: np.ndarray | None = None
 
+    def mesh(self, segments: int = 24) -> tuple[np.ndarray, np.ndarray]:
+        """Triangle mesh in the part frame: vertices (V, 3), faces (F, 3)."""
+        if self.shape == "mesh":
+            return self.vertices, self.faces
+        if self.shape == "box":
+            return _box_mesh(self.size)
+        return _cylinder_mesh(*self.size, segments)
+
     def volume(self) -> float:
         """Volume in m³ (of the convex hull for a mesh)."""
         if self.shape == "box":
@@ -67,12 +75,7 @@ class ObjectModel:
         """Triangle mesh of the union of parts: vertices (V, 3) in the object frame, faces (F, 3)."""
         vertices, faces = [], []
         for part in self.parts:
-            if part.shape == "mesh":
-                v, f = part.vertices, part.faces
-            elif part.shape == "box":
-                v, f = _box_mesh(part.size)
-            else:
-                v, f = _cylinder_mesh(*part.size, segments)
+            v, f = part.mesh(segments)
             faces.append(f + sum(len(x) for x in vertices))
             vertices.append(se3.transform_points(part.T_object_part, v))
         return np.concatenate(vertices), np.concatenate(faces)

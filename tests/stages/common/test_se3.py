@@ -280,3 +280,13 @@ def test_relative_pose(T_I_X, T_I_Y):
     T_X_Y = se3.relative(T_I_X, T_I_Y)
     np.testing.assert_allclose(T_I_X @ T_X_Y, T_I_Y, atol=ATOL)
     np.testing.assert_allclose(se3.relative(T_I_Y, T_I_X), se3.inverse(T_X_Y), atol=ATOL)
+
+
+def test_power_splits_a_motion_along_its_screw():
+    T = se3.from_euler6([0.3, -0.2, 0.9, 0.05, -0.02, 0.01])
+    half = se3.power(T, 0.5)
+    np.testing.assert_allclose(half @ half, T, atol=1e-12)
+    thirds = se3.power(np.stack([T, se3.identity()]), 1.0 / 3.0)
+    np.testing.assert_allclose(thirds[0] @ thirds[0] @ thirds[0], T, atol=1e-12)
+    np.testing.assert_allclose(thirds[1], np.eye(4), atol=1e-15)
+    np.testing.assert_allclose(se3.rotation_angle(half), 0.5 * se3.rotation_angle(T), atol=1e-12)

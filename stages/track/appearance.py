@@ -1,0 +1,126 @@
+"""What the tracker knows of an object's look: samples along its model's edges and on its faces.
+
+The tracker paper (Section V-B) projects the textured model into the image for every pose
+hypothesis. Rendering each of a hundred particles would cost a frame each, so the model is
+reduced once to points instead: samples along its edges, each with its direction and the normals
+of the two faces it joins, and samples on its faces with their normals and, once seen, their hue.
+Projecting these for all particles at once is a few array products, and which of them a particle
+shows is decided from the face normals: an edge between two faces is drawn when one of them faces
+the camera (a crease) or when exactly one does (a silhouette, which is how a cylinder's outline
+appears). Every part is convex (a box, a cylinder, the convex hull of a mesh), so outward normals
+follow from the part; one part hiding another is not modelled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from stages.common import se3
+from stages.push.objects import ObjectModel, Part
+
+CREASE_DEG = 20.0  # faces meeting at a sharper angle than this make a visible edge
+COPLANAR_DEG = 1.0  # the diagonals of a flat face are no edge at all
+
+
+@dataclass(frozen=True)
+class Appearance:
+    """Edge and surface samples of an object model, in its object frame.
+
+    Attributes:
+        edge_points: (E, 3) points along the edges, m.
+        edge_directions: (E, 3) unit directions of their edges.
+        edge_normals: (E, 2, 3) outward unit normals of the two faces each edge joins.
+        edge_crease: (E,) True for edges between faces at an angle above CREASE_DEG; the others
+            show only as silhouettes.
+        surface_points: (S, 3) points on the faces, uniform by area, m.
+        surface_normals: (S, 3) their outward unit normals.
+        surface_hue: (S,) hue of each point in degrees [0, 360), NaN until it has been seen
+            (`with_hue`).
+    """
+
+    edge_points: np.ndarray
+    edge_directions: np.ndarray
+    edge_normals: np.ndarray
+    edge_crease: np.ndarray
+    surface_points: np.ndarray
+    surface_normals: np.ndarray
+    surface_hue: np.ndarray
+
+    def with_hue(self, hue: np.ndarray) -> "Appearance":
+        """The same samples with hues learned (NaN where still unseen)."""
+        if hue.shape != self.surface_hue.shape:
+            raise ValueError(f"hue must have shape {self.surface_hue.shape}, got {hue.shape}")
+        return replace(self, surface_hue=hue)
+
+
+def appearance_of(model: ObjectModel, edge_spacing: float = 0.004, surface_samples: int = 300,
+                  segments: int = 24, seed: int = 0) -> Appearance:
+    """Edge samples every `edge_spacing` metres and `surface_samples` face samples of `model`.
+
+    Args:
+        segments: facets of a cylinder's side; more gives smoother silhouettes.
+        seed: the face samples' random stream (the same seed, the same samples).
+    """
+    edges, faces = [], []
+    for part in model.parts:
+        vertices, triangles, normals = _outward_mesh(part, segments)
+        edges.append(_edge_samples(vertices, triangles, normals, edge_spacing))
+        faces.append((vertices, triangles, normals))
+    points, directions, edge_normals, crease = (np.concatenate(parts) for parts in zip(*edges))
+    surface_points, surface_normals = _surface_samples(faces, surface_samples, np.random.default_rng(seed))
+    return Appearance(points, directions, edge_normals, crease, surface_points, surface_normals,
+                      np.full(len(surface_points), np.nan))
+
+
+def _outward_mesh(part: Part, segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices (object frame), triangles and outward unit triangle normals of one convex part."""
+    if part.shape == "mesh":  # collides, and is drawn here, as its convex hull
+        vertices, triangles = part.vertices, ConvexHull(part.vertices).simplices
+    else:
+        vertices, triangles = part.mesh(segments)
+    vertices = se3.transform_points(part.T_object_part, np.asarray(vertices, dtype=float))
+    corners = vertices[triangles]
+    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    outward = np.einsum("fi,fi->f", normals, corners.mean(axis=1) - vertices.mean(axis=0)) >= 0
+    return vertices, triangles, np.where(outward[:, None], normals, -normals)
+
+
+def _edge_samples(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, spacing: float):
+    """Points, directions, the two face normals and the crease flag of samples along the mesh's
+    edges, skipping the coplanar diagonals of flat faces."""
+    pairs = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
+    owner = np.tile(np.arange(len(triangles)), 3)
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+    pairs, owner = pairs[order], owner[order]
+    shared = np.flatnonzero(np.all(pairs[1:] == pairs[:-1], axis=1))  # each edge of a closed mesh: twice
+    ends, face_a, face_b = pairs[shared], owner[shared], owner[shared + 1]
+    angle = np.degrees(np.arccos(np.clip(np.einsum("ei,ei->e", normals[face_a], normals[face_b]), -1.0, 1.0)))
+    keep = angle > COPLANAR_DEG
+    ends, face_a, face_b, angle = ends[keep], face_a[keep], face_b[keep], angle[keep]
+    start, stop = vertices[ends[:, 0]], vertices[ends[:, 1]]
+    length = np.linalg.norm(stop - start, axis=1)
+    counts = np.maximum(1, np.round(length / spacing).astype(int))
+    edge = np.repeat(np.arange(len(ends)), counts)
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    fraction = (offsets + 0.5) / counts[edge]
+    points = start[edge] + fraction[:, None] * (stop - start)[edge]
+    directions = ((stop - start) / length[:, None])[edge]
+    face_normals = np.stack([normals[face_a], normals[face_b]], axis=1)[edge]
+    return points, directions, face_normals, (angle > CREASE_DEG)[edge]
+
+
+def _surface_samples(meshes: list, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """`n` points uniform by area over the faces of all parts, with their outward normals."""
+    corners = np.concatenate([v[t] for v, t, _ in meshes])
+    normals = np.concatenate([nrm for _, _, nrm in meshes])
+    areas = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    chosen = rng.choice(len(corners), size=n, p=areas / areas.sum())
+    u, v = rng.uniform(size=(2, n))
+    flip = u + v > 1.0
+    u, v = np.where(flip, 1.0 - u, u), np.where(flip, 1.0 - v, v)
+    c = corners[chosen]
+    return c[:, 0] + u[:, None] * (c[:, 1] - c[:, 0]) + v[:, None] * (c[:, 2] - c[:, 0]), normals[chosen]

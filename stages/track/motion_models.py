@@ -1,0 +1,82 @@
+"""How the tracker's particles move from one camera frame to the next (tracker paper, Eqs. 7, 8).
+
+* `static` (Eq. 8): not at all; the system noise alone must find the object again.
+* `learned` (Eq. 7): by the forward model of the push paper, given the recorded finger motion:
+  every particle moves by the model's single most likely motion of the object, predicted from the
+  tracker's current estimate, as the paper does.
+* `learned_sampling`: each particle moves by its own draw from the model's density (the paper's
+  future work: "the predictor provides only the most likely pose ... we do not make full use yet of
+  the probabilistic framework"), so the cloud keeps the spread of plausible outcomes while the
+  image cannot correct it.
+
+The forward models predict one step of their training data (`steps_per_second`, 15 Hz), the
+camera runs faster (30 Hz): at every frame the model predicts the step ahead from the current
+estimate and the finger's motion over that step, and the particles move by the share of it that
+one frame takes (`se3.power`, along the motion's screw).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stages.common import se3
+from stages.push.frames import push_yaw
+from stages.push.objects import ObjectModel
+from stages.push.predictor import PushPredictor
+
+MOTION_MODELS = ("static", "learned", "learned_sampling")
+
+
+class StaticMotion:
+    """Eq. (8): the particles stay where they are."""
+
+    def motion(self, T_world_object: np.ndarray, frame: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.eye(4)
+
+
+class LearnedMotion:
+    """Eq. (7): the particles move as a push forward model predicts.
+
+    Args:
+        predictor: a fitted forward model (`sample_step` is needed for `sampling`).
+        model: the tracked object's model.
+        finger: (F, 3) finger tip centre at every camera frame, world frame, m.
+        frames_per_step: camera frames in one step of the predictor (camera fps / its rate).
+        sampling: draw one motion per particle from the model's density instead of its mode.
+    """
+
+    def __init__(self, predictor: PushPredictor, model: ObjectModel, finger: np.ndarray, frames_per_step: int,
+                 sampling: bool = False):
+        if frames_per_step < 1:
+            raise ValueError(f"frames_per_step must be at least 1, got {frames_per_step}")
+        if sampling and not hasattr(predictor, "sample_step"):
+            raise ValueError(f"{type(predictor).__name__} cannot sample motions; learned_sampling needs an "
+                             "expert predictor (single_expert or multi_expert)")
+        self.predictor, self.model, self.finger = predictor, model, np.asarray(finger, dtype=float)
+        self.frames_per_step, self.sampling = frames_per_step, sampling
+        self.yaw = push_yaw(self.finger)
+
+    def motion(self, T_world_object: np.ndarray, frame: int, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Body-frame motion from frame `frame` − 1 to `frame`: (4, 4), or (n, 4, 4) when sampling."""
+        start = frame - 1
+        end = min(start + self.frames_per_step, len(self.finger) - 1)
+        if end <= start:
+            return np.eye(4)
+        finger, finger_next = self.finger[start], self.finger[end]
+        if self.sampling:
+            after = self.predictor.sample_step(self.model, T_world_object, finger, finger_next, self.yaw, n, rng)
+        else:
+            after = self.predictor.predict_step(self.model, T_world_object, finger, finger_next, self.yaw)
+        return se3.power(se3.relative(T_world_object, after), 1.0 / (end - start))
+
+
+def motion_model(name: str, predictor: PushPredictor | None, model: ObjectModel, finger: np.ndarray,
+                 frames_per_step: int):
+    """A motion model by its name in the tables."""
+    if name not in MOTION_MODELS:
+        raise ValueError(f"unknown motion model '{name}' (known: {', '.join(MOTION_MODELS)})")
+    if name == "static":
+        return StaticMotion()
+    if predictor is None:
+        raise ValueError(f"motion model '{name}' needs a fitted predictor")
+    return LearnedMotion(predictor, model, finger, frames_per_step, sampling=name == "learned_sampling")
