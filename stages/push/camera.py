@@ -49,8 +49,9 @@ class Camera:
         self.T_world_camera = np.eye(4)
         self.T_world_camera[:3, :3] = np.column_stack([right, down, forward])
         self.T_world_camera[:3, 3] = eye
-        self.K = np.array([[params.focal_px, 0.0, params.width / 2.0],
-                           [0.0, params.focal_px, params.height / 2.0],
+        # OpenCV puts pixel centres at whole coordinates, so the image centre is (W - 1) / 2.
+        self.K = np.array([[params.focal_px, 0.0, (params.width - 1) / 2.0],
+                           [0.0, params.focal_px, (params.height - 1) / 2.0],
                            [0.0, 0.0, 1.0]])
         fov_y = math.degrees(2.0 * math.atan(params.height / 2.0 / params.focal_px))
         self._view = pybullet.computeViewMatrix(list(eye), list(target), list(-down), physicsClientId=client)

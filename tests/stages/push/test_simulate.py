@@ -76,7 +76,7 @@ def test_camera_recording_has_frames_calibration_and_pose(tmp_path):
     assert counts["/camera/image"] == 151 and counts["/camera/calibration"] == 1 and counts["/tf"] == 1
     _, _, calibration = next(reader.messages("/camera/calibration"))
     assert (calibration.width, calibration.height) == (80, 60)
-    assert np.allclose(np.reshape(calibration.K, (3, 3)), [[70, 0, 40], [0, 70, 30], [0, 0, 1]])
+    assert np.allclose(np.reshape(calibration.K, (3, 3)), [[70, 0, 39.5], [0, 70, 29.5], [0, 0, 1]])
     _, _, image = next(reader.messages("/camera/image"))
     frame = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_COLOR)
     assert frame.shape == (60, 80, 3) and image.format == "jpeg"
