@@ -1,7 +1,7 @@
 """Arrow schemas of every table the pipeline writes, so that stages agree on columns, types and units.
 
 Every field carries metadata ``{"unit": ..., "description": ...}``. Units are SI-like strings: ``"m"``,
-``"rad"``, ``"s"``, ``"deg"``, ``"1"`` for dimensionless quantities and ``""`` for keys and labels.
+``"rad"``, ``"s"``, ``"deg"``, ``"Hz"``, ``"1"`` for dimensionless quantities and ``""`` for keys and labels.
 Poses are in the world frame, as a position ``x, y, z`` and a unit quaternion ``qx, qy, qz, qw``
 (scalar last, the convention of scipy and of the foxglove schemas).
 
@@ -207,4 +207,47 @@ PUSH_SUMMARY = table(
         field("E_av_norm_std", pa.float64(), "1", "standard deviation over test trials of E_av_norm"),
         *_VIOLATIONS,
     ],
+)
+
+_TRACK_KEYS = [
+    field("experiment", pa.string(), "", "experiment name"),
+    field("scenario", pa.string(), "", "recorded scenario: accuracy, occlusion, blur, occlusion_blur, or replay"),
+    field("motion_model", pa.string(), "", "tracker: static, learned, learned_sampling or pure_prediction"),
+]
+
+TRACK_POSES = table(
+    "track_poses",
+    "One row per replayed episode, camera frame and tracker: the tracked object pose.",
+    [
+        field("scenario", pa.string(), "", "recorded scenario the episode belongs to"),
+        field("episode", pa.int32(), "", "episode (trial) id in its recording"),
+        field("frame", pa.int32(), "", "camera frame index within the episode"),
+        field("time", pa.float64(), "s", "time since the episode's first frame"),
+        field("tracker", pa.string(), "", "tracker (motion model) name"),
+        *pose_fields("pose", "tracked object pose"),
+        field("confidence", pa.float64(), "1", "the particles' mean match c (Eq. 10), 0 for pure prediction"),
+        field("visual", pa.bool_(), "", "whether the image corrected the frame (c above the threshold c_th)"),
+        field("error", pa.float64(), "m", "E_t (Eq. 14) at frames with a recorded true pose, else null"),
+    ],
+)
+
+_TRACK_ERRORS = [
+    field("E_mean", pa.float64(), "m", "mean over recorded steps of E_t, the surface points' displacement (Eq. 14)"),
+    field("E_max", pa.float64(), "m", "largest E_t"),
+    field("lost_fraction", pa.float64(), "1", "share of recorded steps with E_t above the lost bound"),
+    field("fps", pa.float64(), "Hz", "frames tracked per second of computing (decoding excluded)"),
+]
+
+TRACK_RESULTS = table(
+    "track_results",
+    "One row per experiment, scenario, tracker and episode.",
+    [*_TRACK_KEYS, field("episode", pa.int32(), "", "episode (trial) id"),
+     field("frames", pa.int32(), "1", "camera frames tracked"), *_TRACK_ERRORS],
+)
+
+TRACK_SUMMARY = table(
+    "track_summary",
+    "One row per experiment, scenario and tracker, over its episodes.",
+    [*_TRACK_KEYS, field("episodes", pa.int32(), "1", "episodes tracked"), *_TRACK_ERRORS,
+     field("E_mean_std", pa.float64(), "m", "standard deviation over episodes of E_mean")],
 )

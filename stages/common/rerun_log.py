@@ -54,6 +54,8 @@ import rerun.blueprint as rrb
 import rerun.chunk
 from numpy.typing import ArrayLike
 
+from stages.common.mesh import feature_edges
+
 STEP_TIMELINE = "step"
 """Sequence timeline: the row index of the table a sample comes from."""
 
@@ -294,16 +296,7 @@ class Recording:
         Edges shared by two coplanar triangles (a box face's diagonal) are left out.
         """
         vertices, faces = np.asarray(vertices, dtype=float), np.asarray(faces)
-        a, b, c = (vertices[faces[:, i]] for i in range(3))
-        normals = np.cross(b - a, c - a)
-        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-        owners: dict[tuple[int, int], list[int]] = {}
-        for index, face in enumerate(faces):
-            for i, j in ((face[0], face[1]), (face[1], face[2]), (face[2], face[0])):
-                owners.setdefault((min(i, j), max(i, j)), []).append(index)
-        edges = [edge for edge, shared in owners.items()
-                 if len(shared) != 2 or abs(normals[shared[0]] @ normals[shared[1]]) < 0.999]
-        segments = vertices[np.asarray(edges)]
+        segments = vertices[feature_edges(vertices, faces)]
         self._log(entity, rr.LineStrips3D(segments, colors=color, radii=0.001), static=True)
 
     @_strict
@@ -343,6 +336,26 @@ class Recording:
             static: True for a path that never changes.
         """
         self._log(entity, rr.LineStrips3D([points], colors=color), static=static)
+
+    @_strict
+    def segments_2d(self, entity: str, segments: ArrayLike, color: ArrayLike | None = None,
+                    radius: float = 1.0) -> None:
+        """Log line segments drawn over an image, e.g. a model's projected wireframe.
+
+        Args:
+            entity: under the pinhole entity whose image they overlay, e.g. ``"camera/truth"``.
+            segments: ``(N, 2, 2)`` pixel coordinates of each segment's two ends.
+            color: RGB or RGBA, 0-255 or 0-1 floats.
+            radius: half the line width, pixels.
+        """
+        self._log(entity, rr.LineStrips2D(np.asarray(segments, dtype=float), colors=color,
+                                          radii=rr.Radius.ui_points(radius)), static=False)
+
+    @_strict
+    def points_2d(self, entity: str, points: ArrayLike, color: ArrayLike | None = None, radius: float = 1.5) -> None:
+        """Log pixel positions over an image, e.g. a particle cloud's projected centres."""
+        self._log(entity, rr.Points2D(np.asarray(points, dtype=float), colors=color,
+                                      radii=rr.Radius.ui_points(radius)), static=False)
 
     @_strict
     def scalar(self, entity: str, value: float) -> None:

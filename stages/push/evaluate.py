@@ -29,6 +29,7 @@ import pandas as pd  # noqa: E402
 from schemas.errors import InputError  # noqa: E402
 from stages.common import metrics, se3  # noqa: E402
 from stages.common.atomic import AtomicFile  # noqa: E402
+from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.experts import ExpertPredictor  # noqa: E402
@@ -256,7 +257,4 @@ def _finish(figure, axis, title: str, path: Path) -> None:
     axis.set_title(title)
     axis.grid(alpha=0.3)
     axis.legend()
-    figure.tight_layout()
-    with AtomicFile(path) as out:
-        figure.savefig(out.file, format="png")
-    plt.close(figure)
+    save_figure(figure, path)

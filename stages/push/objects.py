@@ -181,6 +181,7 @@ def _centred(model: ObjectModel) -> ObjectModel:
 BUILTIN = {
     "box": lambda: box(),
     "small_box": lambda: box("small_box", (0.05, 0.035, 0.03), 0.12),
+    "tall_box": lambda: box("tall_box", (0.035, 0.03, 0.08), 0.2),  # topples when pushed high
     "polyflap": lambda: polyflap(),
     "cylinder": lambda: cylinder(),
     "linked_cylinders": lambda: linked_cylinders(),

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from stages.common import se3
+from stages.common.mesh import edge_faces, face_normals
 from stages.push.objects import ObjectModel, Part
 
 CREASE_DEG = 20.0  # faces meeting at a sharper angle than this make a visible edge
@@ -83,8 +84,7 @@ def _outward_mesh(part: Part, segments: int) -> tuple[np.ndarray, np.ndarray, np
         vertices, triangles = part.mesh(segments)
     vertices = se3.transform_points(part.T_object_part, np.asarray(vertices, dtype=float))
     corners = vertices[triangles]
-    normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = face_normals(vertices, triangles)
     outward = np.einsum("fi,fi->f", normals, corners.mean(axis=1) - vertices.mean(axis=0)) >= 0
     return vertices, triangles, np.where(outward[:, None], normals, -normals)
 
@@ -92,12 +92,7 @@ def _outward_mesh(part: Part, segments: int) -> tuple[np.ndarray, np.ndarray, np
 def _edge_samples(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, spacing: float):
     """Points, directions, the two face normals and the crease flag of samples along the mesh's
     edges, skipping the coplanar diagonals of flat faces."""
-    pairs = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
-    owner = np.tile(np.arange(len(triangles)), 3)
-    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
-    pairs, owner = pairs[order], owner[order]
-    shared = np.flatnonzero(np.all(pairs[1:] == pairs[:-1], axis=1))  # each edge of a closed mesh: twice
-    ends, face_a, face_b = pairs[shared], owner[shared], owner[shared + 1]
+    ends, face_a, face_b = edge_faces(triangles)  # convex parts are closed: two faces per edge
     angle = np.degrees(np.arccos(np.clip(np.einsum("ei,ei->e", normals[face_a], normals[face_b]), -1.0, 1.0)))
     keep = angle > COPLANAR_DEG
     ends, face_a, face_b, angle = ends[keep], face_a[keep], face_b[keep], angle[keep]
@@ -109,8 +104,8 @@ def _edge_samples(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarr
     fraction = (offsets + 0.5) / counts[edge]
     points = start[edge] + fraction[:, None] * (stop - start)[edge]
     directions = ((stop - start) / length[:, None])[edge]
-    face_normals = np.stack([normals[face_a], normals[face_b]], axis=1)[edge]
-    return points, directions, face_normals, (angle > CREASE_DEG)[edge]
+    sides = np.stack([normals[face_a], normals[face_b]], axis=1)[edge]
+    return points, directions, sides, (angle > CREASE_DEG)[edge]
 
 
 def _surface_samples(meshes: list, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

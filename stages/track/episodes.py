@@ -52,14 +52,19 @@ class CameraEpisode:
 
     def images(self) -> Iterator[np.ndarray]:
         """The frames, decoded to BGR one at a time."""
+        for data, _ in self.encoded_images():
+            image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+            if image is None:
+                raise InputError(f"trial {self.trial}: a camera frame does not decode as an image",
+                                 source=self.path, field="/camera/image")
+            yield image
+
+    def encoded_images(self) -> Iterator[tuple[bytes, str]]:
+        """The frames as recorded: compressed bytes and their format ("jpeg", "png")."""
         window = (int(self.frame_times_ns[0]), int(self.frame_times_ns[-1]) + 1)
         with RecordingReader(self.path) as reader:
             for _, _, message in reader.messages("/camera/image", *window):
-                image = cv2.imdecode(np.frombuffer(message.data, dtype=np.uint8), cv2.IMREAD_COLOR)
-                if image is None:
-                    raise InputError("a camera frame does not decode as an image", source=self.path,
-                                     field="/camera/image")
-                yield image
+                yield message.data, message.format
 
 
 def camera_episodes(path: Path) -> list[CameraEpisode]:

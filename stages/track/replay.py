@@ -1,0 +1,182 @@
+"""Stages `track[SCENARIO]` and `track-summary`: recorded camera episodes replayed through the trackers.
+
+`track[SCENARIO]` reads the camera and finger channels of recorded episodes (no simulation) and
+runs every tracker over every episode: the particle filter with each motion model, and pure
+prediction. It writes its parts; `track-summary` gathers the parts of all scenarios into the
+tables `track_poses`, `track_results` (per episode) and `track_summary` (per scenario and
+tracker, the tracker paper's comparisons), and the figures.
+
+A frame counts as lost when E_t, the mean displacement of the object's surface points from the
+truth (Eq. 14), exceeds `lost_bound` (default 2 cm: a fifth of the box's length, where the drawn
+wireframe visibly leaves the object).
+"""
+
+from __future__ import annotations
+
+from contextlib import nullcontext
+from dataclasses import asdict
+from pathlib import Path
+
+import joblib
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from schemas.errors import InputError
+from stages.common import se3
+from stages.common.figures import save_figure
+from stages.common.parquet_io import read_table, write_table
+from stages.common.rerun_log import Recording
+from stages.push.objects import load_object
+from stages.track.appearance import appearance_of
+from stages.track.episodes import camera_episodes
+from stages.track.particle_filter import FilterParams
+from stages.track.rerun_views import COLORS, log_episode
+from stages.track.tracking import TRACKERS, step_errors, track_episode
+
+LOST_BOUND = 0.02  # m
+
+
+def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: str, trackers: list[str],
+                   filter_params: dict | None = None, lost_bound: float = LOST_BOUND, seed: int = 0,
+                   rerun_episodes: int = 1, blueprint: dict | None = None) -> dict:
+    """Stage `track[SCENARIO]`: every tracker over every camera episode of `inputs["episodes"]`.
+
+    Writes `parts/track_poses-SCENARIO.parquet`, `parts/track_results-SCENARIO.parquet` and, with
+    `rerun_episodes`, `rerun/track-SCENARIO.rrd` (the first episodes, every tracker).
+
+    Args:
+        inputs: `episodes` (MCAP recordings with a camera) and, for the learned trackers,
+            `predictor` (one joblib forward model).
+        trackers: names among static, learned, learned_sampling, pure_prediction.
+        filter_params: `FilterParams` fields (particles, cue, confidence_threshold, ...).
+        seed: the filters' random stream (each episode and tracker its own, from this).
+    """
+    unknown = sorted(set(trackers) - set(TRACKERS))
+    if unknown:
+        raise InputError(f"unknown trackers {unknown} (known: {', '.join(TRACKERS)})", source="config",
+                         field="trackers")
+    params = FilterParams(**(filter_params or {}))
+    predictor = _predictor(inputs.get("predictor", []))
+    episodes = [episode for path in sorted(inputs["episodes"]) for episode in camera_episodes(path)]
+    if not episodes:
+        raise InputError("no camera episodes to track", source="episodes")
+    poses, results = [], []
+    recording = Recording(out_dir / "rerun" / f"track-{scenario}.rrd", "dexter", f"track-{experiment}-{scenario}",
+                          blueprint=blueprint) if rerun_episodes else nullcontext()
+    with recording as rec:
+        for index, episode in enumerate(episodes):
+            model = load_object(episode.object)
+            appearance = appearance_of(model)
+            shown = rec is not None and index < rerun_episodes
+            tracks = {}
+            for number, tracker in enumerate(trackers):
+                track = track_episode(episode, model, appearance, tracker, predictor, params,
+                                      seed=seed + 1000 * episode.trial + number, keep_particles=shown)
+                errors = step_errors(episode, track, appearance.surface_points)
+                results.append({"experiment": experiment, "scenario": scenario, "motion_model": tracker,
+                                "episode": episode.trial, "frames": len(track.poses),
+                                "E_mean": float(errors.mean()), "E_max": float(errors.max()),
+                                "lost_fraction": float(np.mean(errors > lost_bound)), "fps": track.fps})
+                poses.append(_pose_rows(episode, scenario, tracker, track, errors))
+                tracks[tracker] = track
+            if shown:
+                log_episode(rec, episode, model, tracks)
+    table = pd.DataFrame(results)
+    write_table(pd.concat(poses, ignore_index=True), out_dir / "parts" / f"track_poses-{scenario}.parquet",
+                "track_poses")
+    write_table(table, out_dir / "parts" / f"track_results-{scenario}.parquet", "track_results")
+    return {"episodes": len(episodes), **{f"E_mean {name} (mm)": round(1000 * float(group["E_mean"].mean()), 1)
+                                          for name, group in table.groupby("motion_model", sort=False)},
+            "filter": {key: value for key, value in asdict(params).items() if key in ("particles", "cue")}}
+
+
+def summarise_track(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
+    """Stage `track-summary`: the scenarios' parts gathered into the tables and figures."""
+    poses = pd.concat([read_table(path, "track_poses") for path in sorted(inputs["poses"])], ignore_index=True)
+    results = pd.concat([read_table(path, "track_results") for path in sorted(inputs["results"])], ignore_index=True)
+    summary = summarise(results)
+    tables = out_dir / "tables"
+    write_table(poses, tables / "track_poses.parquet", "track_poses")
+    write_table(results, tables / "track_results.parquet", "track_results")
+    write_table(summary, tables / "track_summary.parquet", "track_summary")
+    plot_accuracy(summary, out_dir / "figures" / "track_accuracy.png", experiment)
+    plot_errors_over_time(poses, out_dir / "figures" / "track_errors.png", experiment)
+    return {"rows": len(summary),
+            **{f"{row.scenario}/{row.motion_model}": f"E {1000 * row.E_mean:.1f} mm, lost {row.lost_fraction:.0%}"
+               for row in summary.itertuples()}}
+
+
+def summarise(results: pd.DataFrame) -> pd.DataFrame:
+    """Per experiment, scenario and tracker: means over episodes (E_max: the largest)."""
+    grouped = results.groupby(["experiment", "scenario", "motion_model"], sort=False)
+    table = grouped[["E_mean", "lost_fraction", "fps"]].mean()
+    table["E_max"] = grouped["E_max"].max()
+    table["E_mean_std"] = grouped["E_mean"].std(ddof=0)
+    table["episodes"] = grouped.size()
+    return table.reset_index()
+
+
+def plot_accuracy(summary: pd.DataFrame, path: Path, title: str) -> None:
+    """Mean E_t per scenario and tracker with its spread over episodes (the paper's Fig. 5)."""
+    scenarios = list(dict.fromkeys(summary["scenario"]))
+    trackers = list(dict.fromkeys(summary["motion_model"]))
+    figure, axis = plt.subplots(figsize=(1.8 + 1.6 * len(scenarios), 3.4), dpi=120)
+    width = 0.8 / max(len(trackers), 1)
+    for i, tracker in enumerate(trackers):
+        rows = summary[summary["motion_model"] == tracker].set_index("scenario").reindex(scenarios)
+        axis.bar(np.arange(len(scenarios)) + (i - (len(trackers) - 1) / 2) * width, 1000 * rows["E_mean"],
+                 width, yerr=1000 * rows["E_mean_std"], capsize=3, label=tracker,
+                 color=COLORS.get(tracker), edgecolor="black", linewidth=0.5)
+    axis.set_xticks(np.arange(len(scenarios)), scenarios)
+    axis.set_ylabel("mean E_t (mm)")
+    axis.set_yscale("log")
+    _finish(figure, axis, f"{title}: tracking error (spread over episodes)", path)
+
+
+def plot_errors_over_time(poses: pd.DataFrame, path: Path, title: str) -> None:
+    """E_t over the first episode of each scenario, one line per tracker."""
+    recorded = poses[poses["error"].notna()]
+    first = recorded.groupby("scenario", sort=False)["episode"].min()
+    figure, axes = plt.subplots(1, len(first), figsize=(4.2 * len(first), 3.2), dpi=120, squeeze=False)
+    for axis, (scenario, episode) in zip(axes[0], first.items()):
+        rows = recorded[(recorded["scenario"] == scenario) & (recorded["episode"] == episode)]
+        for tracker, line in rows.groupby("tracker", sort=False):
+            axis.plot(line["time"], 1000 * line["error"], label=tracker, color=COLORS.get(tracker))
+        axis.set_yscale("log")
+        axis.set_xlabel("time (s)")
+        axis.set_title(f"{scenario}, episode {episode}", fontsize=9)
+    axes[0][0].set_ylabel("E_t (mm)")
+    _finish(figure, axes[0][-1], f"{title}: error over time", path)
+
+
+def _pose_rows(episode, scenario: str, tracker: str, track, errors: np.ndarray) -> pd.DataFrame:
+    position, quat = se3.to_pos_quat(track.poses)
+    frame_error = np.full(len(track.poses), np.nan)
+    frame_error[episode.step_frames] = errors
+    rows = pd.DataFrame({"scenario": scenario, "episode": episode.trial, "frame": np.arange(len(track.poses)),
+                         "time": (episode.frame_times_ns - episode.frame_times_ns[0]) / 1e9, "tracker": tracker})
+    for i, axis in enumerate("xyz"):
+        rows[f"pose_{axis}"] = position[:, i]
+    for i, part in enumerate(("qx", "qy", "qz", "qw")):
+        rows[f"pose_{part}"] = quat[:, i]
+    rows["confidence"] = track.confidence
+    rows["visual"] = track.visual
+    rows["error"] = frame_error
+    return rows
+
+
+def _predictor(paths: list[Path]):
+    if not paths:
+        return None
+    path = Path(paths[0])
+    try:
+        return joblib.load(path)
+    except (OSError, EOFError, ValueError, ImportError) as error:
+        raise InputError(f"cannot load the forward model ({error})", source=path) from None
+
+
+def _finish(figure, axis, title: str, path: Path) -> None:
+    axis.legend(fontsize=8)
+    figure.suptitle(title, fontsize=10)
+    save_figure(figure, path)
