@@ -17,6 +17,9 @@ FLOW_BLUEPRINTS: dict[str, dict[str, str]] = {
     # Per test trial: ground truth solid, each predictor a wireframe; E_t series under "metrics".
     "push-exp": dict(spatial_origin="world", series_origin="metrics"),
     "push-sim": dict(spatial_origin="world", series_origin="metrics", image_origin="camera/trial_0000"),
+    # Per episode under world/trial_N: the camera with its frames and every tracker's projected
+    # wireframe; confidences under metrics. The image view follows the recording's first episode.
+    "track": dict(spatial_origin="world", series_origin="metrics"),
 }
 """Keyword arguments of ``spatial_and_series_blueprint`` for each flow name."""
 

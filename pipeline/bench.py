@@ -17,6 +17,7 @@ from stages.push.camera import CameraParams
 from stages.push.experts import ExpertPredictor, bandwidth_likelihoods
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
+from stages.push.objects import load_object
 from stages.push.plans import TRIAL_SECONDS
 from stages.push.simulate import simulate_batch
 from stages.push.trials import PushTrial, load_trials
@@ -93,6 +94,38 @@ def bench_kde_bandwidth(bandwidth_trials: int = 90, from_dir: Path | None = None
     return bandwidth_likelihoods(_training_pushes(from_dir, bandwidth_trials, object))
 
 
+def bench_track_fps(particles: tuple[int, ...] = (50, 100, 200, 400), train_trials: int = 30,
+                    object: str = "box") -> list[dict]:
+    """Frames per second of the tracker on one core at 640×480 (budget: ≥ 30 fps with 100
+    particles), static and learned motion, as the particle count grows.
+
+    One camera push of `object` is recorded now; the learned model is a product of experts fitted
+    on `train_trials` pushes simulated now. JPEG decoding is not counted (a camera delivers frames).
+    """
+    from stages.track.appearance import appearance_of
+    from stages.track.episodes import camera_episodes
+    from stages.track.particle_filter import FilterParams
+    from stages.track.tracking import track_episode
+
+    predictor = ExpertPredictor().fit(_training_pushes(None, train_trials, object))
+    with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
+        simulate_batch(Path(scratch), {}, batch=0, trials=[0], object=object, family="random", seed=0,
+                       world=asdict(WorldParams()), noise=asdict(NoiseParams()),
+                       camera=asdict(CameraParams(enabled=True)))
+        (episode,) = camera_episodes(Path(scratch) / "episodes" / "batch-0000.mcap")
+        model = load_object(object)
+        appearance = appearance_of(model)
+        rows = []
+        for tracker in ("static", "learned"):
+            for count in particles:
+                track = track_episode(episode, model, appearance, tracker, predictor, FilterParams(particles=count))
+                rows.append({"tracker": tracker, "particles": count, "width x height":
+                             f"{episode.camera.width}x{episode.camera.height}", "frames": len(track.poses) - 1,
+                             "fps": track.fps, "ms per frame": 1000.0 / track.fps,
+                             "x budget (30 fps)": track.fps / 30.0})
+    return rows
+
+
 def _training_pushes(from_dir: Path | None, count: int, object: str) -> list[PushTrial]:
     """The training pushes of a run's tables (its `train` data set if it has one), or `count`
     random pushes of `object` simulated now."""
@@ -118,7 +151,8 @@ def _simulate_into(folder: Path, trials: list[int], object: str) -> None:
                    world=asdict(WorldParams()), noise=asdict(NoiseParams()))
 
 
-BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe, "kde-bandwidth": bench_kde_bandwidth}
+BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe, "kde-bandwidth": bench_kde_bandwidth,
+              "track-fps": bench_track_fps}
 
 
 def print_rows(name: str, rows: list[dict]) -> None:

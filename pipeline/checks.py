@@ -20,3 +20,13 @@ def check_push_recordings(run_dir: Path) -> None:
     for path in found:
         with RecordingReader(path) as reader:
             reader.require(PUSH_REQUIRED_TOPICS)
+
+
+def check_camera_recordings(run_dir: Path) -> None:
+    """As `check_push_recordings`, and every recording has the camera's calibration, images and pose."""
+    from stages.track.episodes import CAMERA_TOPICS
+
+    check_push_recordings(run_dir)
+    for path in sorted((Path(run_dir) / "episodes").glob("*.mcap")):
+        with RecordingReader(path) as reader:
+            reader.require(CAMERA_TOPICS)

@@ -166,7 +166,8 @@ def _bench(args) -> int:
         raise InputError("no tables/push_steps.parquet", source=args.from_dir, field="--from")
     options = {"push-sim": dict(trials=args.trials, camera_trials=args.camera_trials),
                "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir),
-               "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir)}
+               "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
+               "track-fps": {}}
     for name in [args.name] if args.name else list(BENCHMARKS):
         print_rows(name, BENCHMARKS[name](**options[name]))
     return 0

@@ -92,6 +92,14 @@ def _field_types(cls: type) -> dict[str, Any]:
     return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
 
 
+def _default_of(cls: type, name: str) -> Any:
+    """The default value of field `name` of dataclass `cls` (None if it has none)."""
+    found = next(f for f in dataclasses.fields(cls) if f.name == name)
+    if found.default_factory is not dataclasses.MISSING:
+        return found.default_factory()
+    return None if found.default is dataclasses.MISSING else found.default
+
+
 def _build(cls: type, values: dict[str, Any], prefix: str, source: Path | None) -> Any:
     where = source if source is not None else "config"
     if not isinstance(values, dict):
@@ -106,7 +114,12 @@ def _build(cls: type, values: dict[str, Any], prefix: str, source: Path | None) 
         if name not in values:
             continue
         if dataclasses.is_dataclass(field_type):
-            kwargs[name] = _build(field_type, values[name], f"{prefix}{name}.", source)
+            section = _build(field_type, values[name], f"{prefix}{name}.", source)
+            # Keys not given keep the flow's own default for the section, not the section class's.
+            default = _default_of(cls, name)
+            given = {key for key in values[name]} if isinstance(values[name], dict) else set()
+            kwargs[name] = section if default is None else dataclasses.replace(
+                default, **{key: getattr(section, key) for key in given})
         else:
             kwargs[name] = _coerce(values[name], field_type, prefix + name, where)
     config = cls(**kwargs)

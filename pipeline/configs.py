@@ -6,6 +6,7 @@ Keys given here are contracts (`--set trials=90`, `--set object=polyflap`, `--se
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from schemas.errors import InputError
 from stages.push.camera import CameraParams
@@ -13,6 +14,7 @@ from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
 from stages.push.plans import FAMILIES, POLYFLAP_FAMILIES
 from stages.push.world import WorldParams
+from stages.track.particle_filter import FilterParams
 
 
 @dataclass(frozen=True)
@@ -70,11 +72,18 @@ class DemoConfig(PushRecordingConfig):
     folds: int = 2
     n_points: int = 200
     predictors: tuple[str, ...] = ("multi_expert", "regression", "physics", "static", "constant_velocity")
+    track_pushes: int = 1  # camera pushes tracked with and without the learned model (0: none)
+    track_camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True, width=320, height=240,
+                                                                            focal_px=262.5))
+    trackers: tuple[str, ...] = ("static", "learned", "pure_prediction")
 
     def validate(self) -> None:
         super().validate()
         if not 2 <= self.folds <= self.trials:
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
+        if self.track_pushes < 0:
+            raise InputError("must not be negative", source="config", field="track_pushes")
+        _check_trackers(self.trackers)
 
 
 @dataclass(frozen=True)
@@ -126,3 +135,65 @@ class Exp2Config(PushExperimentConfig):
 
     trials: tuple[int, ...] = (9, 90, 450)
     predictors: tuple[str, ...] = ("multi_expert", "regression", "static", "constant_velocity")
+
+
+@dataclass(frozen=True)
+class TrackingSettings(RecordingSettings):
+    """How recorded episodes are replayed through the trackers (the tracker paper's settings), and
+    how the learned motion model's training pushes are simulated when no `model` is given."""
+
+    trackers: tuple[str, ...] = ("static", "learned", "learned_sampling", "pure_prediction")
+    filter: FilterParams = field(default_factory=FilterParams)
+    lost_bound: float = 0.02  # m: E_t above this counts as lost
+    rerun_episodes: int = 1
+    model: str = ""  # a joblib forward model (e.g. a push-exp run's models/*.joblib); "" learns one
+    train_trials: int = 90  # pushes (no camera) the learned motion model is fitted on when `model` is ""
+
+    def validate(self) -> None:
+        super().validate()
+        _check_trackers(self.trackers)
+        if self.lost_bound <= 0:
+            raise InputError("must be positive", source="config", field="lost_bound")
+        if self.train_trials < 2:
+            raise InputError("must be at least 2", source="config", field="train_trials")
+        if self.model and not Path(self.model).is_file():
+            raise InputError("forward model file not found", source=self.model, field="model")
+
+
+@dataclass(frozen=True)
+class TrackConfig(TrackingSettings):
+    """`track --from D`: D's camera episodes through every tracker."""
+
+
+@dataclass(frozen=True)
+class TrackExpConfig(TrackingSettings):
+    """`track-exp`: the tracker paper's experiments on datasets it records with the camera.
+
+    `pushes` accuracy pushes of `object`; `hard_pushes` per hard scenario: `occlusion` (the
+    object behind the virtual occluder), `blur` (`topple_object` toppling, filmed with motion
+    blur) and `occlusion_blur` (both).
+    """
+
+    object: str = "box"
+    topple_object: str = "tall_box"
+    pushes: int = 20
+    hard_pushes: int = 3
+    blur_subframes: int = 4
+    camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True))
+
+    def validate(self) -> None:
+        super().validate()
+        for key in ("object", "topple_object"):
+            load_object(getattr(self, key))
+        for key in ("pushes", "hard_pushes", "blur_subframes"):
+            if getattr(self, key) < 1:
+                raise InputError("must be at least 1", source="config", field=key)
+
+
+def _check_trackers(trackers: tuple[str, ...]) -> None:
+    from stages.track.tracking import TRACKERS
+
+    unknown = [name for name in trackers if name not in TRACKERS]
+    if unknown or not trackers:
+        raise InputError(f"unknown tracker '{unknown[0] if unknown else ''}' (known: {', '.join(TRACKERS)})",
+                         source="config", field="trackers")

@@ -12,8 +12,9 @@ from typing import Callable
 
 from pathlib import Path
 
-from pipeline.checks import check_push_recordings
-from pipeline.configs import DemoConfig, Exp1Config, Exp2Config, PushExperimentConfig, PushSimConfig
+from pipeline.checks import check_camera_recordings, check_push_recordings
+from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, PushExperimentConfig, PushSimConfig, TrackConfig,
+                              TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -57,6 +58,12 @@ FLOWS = {
               ("push-linked", "push paper annex: train on a cylinder and a box, test on linked cylinders",
                PushExperimentConfig),
           )),
+        FlowSpec("track", "replay the camera episodes of --from DIR through the trackers (static, learned, "
+                          "sampling, pure prediction)", TrackConfig, "pipeline.flows.tracking:track",
+                 check_camera_recordings),
+        FlowSpec("track-exp", "tracker paper experiments: accuracy, occlusion, blur, occlusion with blur; "
+                              "with and without the learned motion model", TrackExpConfig,
+                 "pipeline.flows.tracking:track_exp", check_push_recordings),
     )
 }
 

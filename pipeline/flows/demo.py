@@ -1,24 +1,49 @@
-"""The `demo` flow: the whole system end to end on a few simulated pushes, in about a minute."""
+"""The `demo` flow: the whole system end to end on a few simulated pushes, in a few minutes."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.configs import DemoConfig
 from pipeline.flows.evaluation import evaluate_predictors
-from pipeline.flows.recordings import push_recordings
+from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
+from pipeline.flows.tracking import track_and_summarise
 from pipeline.run import RunContext
-from dashboards.blueprints import FLOW_BLUEPRINTS
-from stages.push.simulate import DEFAULT_DATASET
+from stages.common.mcap_io import RecordingReader
 from stages.push.extract import extract_push
+from stages.push.simulate import DEFAULT_DATASET
+from stages.track.episodes import CAMERA_TOPICS
+
+TRACK_ID = 1_000_000  # the camera push's trial id, apart from the forward models' pushes
 
 
 def demo(ctx: RunContext, config: DemoConfig) -> None:
-    """simulate → extract → fit and evaluate the forward models (product of experts, LWPR, physics,
-    references) → report."""
+    """simulate (and one camera push) → extract → fit and evaluate the forward models (product of
+    experts, LWPR, physics, references) → track the camera push with and without the learned
+    model → report."""
     blueprint = FLOW_BLUEPRINTS["demo"]
-    episodes = push_recordings(ctx, config)
+    if ctx.from_dir is not None:
+        episodes = recordings_from(ctx)
+    else:
+        parts = [DatasetPart(DEFAULT_DATASET, config.object, config.family, list(range(config.trials)))]
+        if config.track_pushes:
+            parts.append(DatasetPart("track", config.object, config.family,
+                                     [TRACK_ID + i for i in range(config.track_pushes)], camera=config.track_camera))
+        episodes = simulate_parts(ctx, parts, config)
     tables = ctx.run("extract", extract_push, {"blueprint": blueprint}, {"episodes": episodes})
-    evaluate_predictors(ctx, tables, experiment="demo", predictors=list(config.predictors), train_sizes=None,
-                        folds=config.folds, n_points=config.n_points, seed=config.seed,
-                        finger_radius=config.world.finger_radius, train_dataset=DEFAULT_DATASET,
-                        settings={"physics": {"tuning_trials": 3}, "regression": {"lwpr": {"n_epochs": 2}}},
-                        blueprint=blueprint)
+    outputs = evaluate_predictors(ctx, tables, experiment="demo", predictors=list(config.predictors),
+                                  train_sizes=None, folds=config.folds, n_points=config.n_points, seed=config.seed,
+                                  finger_radius=config.world.finger_radius, train_dataset=DEFAULT_DATASET,
+                                  settings={"physics": {"tuning_trials": 3}, "regression": {"lwpr": {"n_epochs": 2}}},
+                                  blueprint=blueprint)
+    filmed = [path for path in episodes if _has_camera(path)]
+    model = outputs.get("models/demo-multi_expert.joblib")
+    trackers = [name for name in config.trackers if name == "static" or model is not None]
+    if filmed and trackers:
+        track_and_summarise(ctx, "demo", {"demo": (filmed, model)}, trackers=trackers, seed=config.seed)
+
+
+def _has_camera(path: Path) -> bool:
+    with RecordingReader(path) as reader:
+        return set(CAMERA_TOPICS) <= set(reader.channels())

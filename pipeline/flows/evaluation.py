@@ -14,7 +14,8 @@ def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment:
                         train_dataset: str, test_dataset: str | None = None, settings: dict | None = None,
                         rerun_trials: int = 3, blueprint: dict | None = None) -> dict[str, Path]:
     """predict[PREDICTOR@N] for every predictor and training-set size and model[PREDICTOR] for every
-    predictor, fanned out over the runner's workers; then evaluate. Returns evaluate's outputs.
+    predictor, fanned out over the runner's workers; then evaluate. Returns the models' and
+    evaluate's outputs (`models/EXPERIMENT-PREDICTOR.joblib`, the tables and figures).
 
     `train_sizes` None means every training trial; the Rerun recording shows the largest size.
     """
@@ -38,8 +39,9 @@ def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment:
     models = [ctx.submit(f"model[{name}]", fit_model, {**own(name), "train_trials": sizes[0]}, inputs)
               for name in predictors]
     outputs = ctx.wait(predicted, label="predict")
-    ctx.wait(models, label="model")
+    fitted = {rel: path for output in ctx.wait(models, label="model") for rel, path in output.items()}
     errors = [path for output in outputs for rel, path in output.items() if rel.startswith("parts/errors-")]
     curves = [path for (name, size), output in zip(parts, outputs) if size == sizes[0]
               for rel, path in output.items() if rel.startswith("parts/curves-")]
-    return ctx.run("evaluate", summarise_push, {"experiment": experiment}, {"errors": errors, "curves": curves})
+    return {**fitted, **ctx.run("evaluate", summarise_push, {"experiment": experiment},
+                                {"errors": errors, "curves": curves})}

@@ -8,6 +8,7 @@ from pathlib import Path
 from pipeline.checks import check_push_recordings
 from pipeline.configs import PushRecordingConfig
 from pipeline.run import RunContext
+from stages.push.camera import CameraParams
 from stages.push.simulate import DEFAULT_DATASET, simulate_batch
 
 
@@ -20,6 +21,7 @@ class DatasetPart:
     family: str
     trial_ids: list[int]
     flange_angles: list[float] | None = None
+    camera: CameraParams | None = None  # None: the config's camera
 
 
 def recordings_from(ctx: RunContext) -> list[Path]:
@@ -51,7 +53,7 @@ def simulate_parts(ctx: RunContext, parts: list[DatasetPart], config: PushRecord
                 f"simulate[{label}]", simulate_batch,
                 {"batch": index, "trials": ids[start:start + config.batch_size], "object": part.object,
                  "family": part.family, "seed": config.seed, "world": asdict(config.world),
-                 "noise": asdict(config.noise), "camera": asdict(config.camera), "dataset": part.dataset,
+                 "noise": asdict(config.noise), "camera": asdict(part.camera or config.camera), "dataset": part.dataset,
                  "flange_angles": part.flange_angles}))
             index += 1
     outputs = ctx.wait(handles, label="simulate")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from schemas.errors import InputError
 from stages.common import se3
 from stages.track.appearance import Appearance
 from stages.track.observation import CUES, ImageCues, PinholeCamera, image_cues, scores
@@ -55,12 +56,18 @@ class FilterParams:
     cue: str = "edge+hue"
 
     def __post_init__(self):
-        if self.particles < 1 or self.iterations < 1:
-            raise ValueError(f"particles and iterations must be at least 1, got {self.particles}, {self.iterations}")
+        """Reject settings no filter could run with, naming the config key (`filter.*`)."""
+        for name in ("particles", "iterations"):
+            if getattr(self, name) < 1:
+                raise InputError("must be at least 1", source="config", field=f"filter.{name}")
         if self.cue not in CUES:
-            raise ValueError(f"unknown cue '{self.cue}' (known: {', '.join(CUES)})")
+            raise InputError(f"unknown cue '{self.cue}' (known: {', '.join(CUES)})", source="config",
+                             field="filter.cue")
         if not 0.0 <= self.confidence_threshold <= 1.0:
-            raise ValueError(f"confidence_threshold must lie in [0, 1], got {self.confidence_threshold}")
+            raise InputError("must lie in [0, 1]", source="config", field="filter.confidence_threshold")
+        for name in ("sigma_position", "sigma_rotation", "sigma_pixels", "min_sigma_pixels", "sharpness"):
+            if getattr(self, name) < 0:
+                raise InputError("must not be negative", source="config", field=f"filter.{name}")
 
 
 @dataclass(frozen=True)

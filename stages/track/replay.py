@@ -61,6 +61,8 @@ def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: st
     episodes = [episode for path in sorted(inputs["episodes"]) for episode in camera_episodes(path)]
     if not episodes:
         raise InputError("no camera episodes to track", source="episodes")
+    if blueprint is not None:  # the image view shows the first episode's camera
+        blueprint = {**blueprint, "image_origin": f"world/trial_{episodes[0].trial:04d}/camera"}
     poses, results = [], []
     recording = Recording(out_dir / "rerun" / f"track-{scenario}.rrd", "dexter", f"track-{experiment}-{scenario}",
                           blueprint=blueprint) if rerun_episodes else nullcontext()

@@ -62,3 +62,11 @@ def test_round_trip_through_the_manifest_dict():
     assert plain["world"]["com_offset"] == [0.01, 0.0, 0.0]
     assert configlib.resolve_dict(DemoConfig, plain) == config
     assert dataclasses.is_dataclass(configlib.resolve_dict(DemoConfig, plain).world)
+
+
+def test_overriding_one_key_of_a_section_keeps_the_flows_default_for_the_others():
+    from pipeline.configs import TrackExpConfig
+
+    config = configlib.resolve(TrackExpConfig, None, ["camera.width=320", "filter.particles=50"])
+    assert config.camera.enabled and config.camera.width == 320  # the flow turns the camera on
+    assert config.filter.particles == 50 and config.filter.cue == "edge+hue"

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from schemas.errors import InputError
 from stages.common import metrics, se3
 from stages.push.objects import load_object
 from stages.track.appearance import appearance_of
@@ -75,8 +76,8 @@ def test_same_seed_same_track(sliding_box):
     np.testing.assert_array_equal(np.stack([e.pose for e in first]), np.stack([e.pose for e in second]))
 
 
-def test_bad_settings_are_refused():
-    with pytest.raises(ValueError, match="cue"):
+def test_bad_settings_are_refused_naming_the_key():
+    with pytest.raises(InputError, match="filter.cue"):
         FilterParams(cue="sift")
-    with pytest.raises(ValueError, match="particles"):
+    with pytest.raises(InputError, match="filter.particles"):
         FilterParams(particles=0)

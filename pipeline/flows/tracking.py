@@ -1,0 +1,125 @@
+"""The tracker flows: `track --from D` replays D's camera episodes; `track-exp` records the tracker
+paper's scenarios and replays them.
+
+Each learned tracker needs a forward model of the tracked object: the config's `model` file, or a
+`multi_expert` fitted on `train_trials` pushes of that object simulated without a camera.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, replace
+from pathlib import Path
+
+from dashboards.blueprints import FLOW_BLUEPRINTS
+from pipeline.configs import TrackConfig, TrackExpConfig, TrackingSettings
+from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
+from pipeline.run import RunContext
+from schemas.errors import InputError
+from stages.common.mcap_io import RecordingReader
+from stages.push.evaluate import fit_model
+from stages.push.extract import extract_push
+from stages.track.replay import LOST_BOUND, summarise_track, track_scenario
+
+TRAIN_IDS = 10_000_000  # training pushes are numbered from here, apart from the tracked episodes
+SCENARIO_IDS = {"accuracy": 0, "occlusion": 100_000, "blur": 200_000, "occlusion_blur": 300_000}
+
+
+def track(ctx: RunContext, config: TrackConfig) -> None:
+    """`--from` camera episodes → (forward model per object) → track[replay] → track-summary → report."""
+    if ctx.from_dir is None:
+        raise InputError("track replays recordings: give the run folder with --from DIR", source="--from")
+    by_object: dict[str, list[Path]] = {}
+    for path in recordings_from(ctx):
+        by_object.setdefault(_metadata_of(path, "object"), []).append(path)
+    objects = sorted(by_object)
+    training = simulate_parts(ctx, _training_parts(config, objects), config)
+    models = _forward_models(ctx, config, objects, training)
+    scenarios = {("replay" if len(objects) == 1 else f"replay-{name}"): (by_object[name], models.get(name))
+                 for name in objects}
+    _track(ctx, config, "replay", scenarios)
+
+
+def track_exp(ctx: RunContext, config: TrackExpConfig) -> None:
+    """simulate the four scenarios with the camera, and the models' training pushes without →
+    model per object → track[SCENARIO] → track-summary → report."""
+    blurred = replace(config.camera, blur_subframes=config.blur_subframes)
+    scenarios = {
+        "accuracy": (config.object, config.pushes, config.camera),
+        "occlusion": (config.object, config.hard_pushes, replace(config.camera, occluder=True)),
+        "blur": (config.topple_object, config.hard_pushes, blurred),
+        "occlusion_blur": (config.topple_object, config.hard_pushes, replace(blurred, occluder=True)),
+    }
+    objects = sorted({obj for obj, _, _ in scenarios.values()})
+    parts = [DatasetPart(name, obj, "random", [SCENARIO_IDS[name] + i for i in range(count)], camera=camera)
+             for name, (obj, count, camera) in scenarios.items()]
+    by_dataset: dict[str, list[Path]] = {}
+    for path in simulate_parts(ctx, parts + _training_parts(config, objects), config):
+        by_dataset.setdefault(_metadata_of(path, "dataset"), []).append(path)
+    training = [path for name, paths in by_dataset.items() if name.startswith("train_") for path in paths]
+    models = _forward_models(ctx, config, objects, training)
+    _track(ctx, config, "track-exp", {name: (by_dataset[name], models.get(obj))
+                                      for name, (obj, _, _) in scenarios.items()})
+
+
+def _needs_model(config: TrackingSettings) -> bool:
+    return bool(set(config.trackers) - {"static"})
+
+
+def _training_parts(config: TrackingSettings, objects: list[str]) -> list[DatasetPart]:
+    """The pushes (no camera) each object's forward model is fitted on, unless a `model` is given."""
+    if not _needs_model(config) or config.model:
+        return []
+    off = replace(config.camera, enabled=False)
+    return [DatasetPart(f"train_{name}", name, "random",
+                        [TRAIN_IDS + 100_000 * index + i for i in range(config.train_trials)], camera=off)
+            for index, name in enumerate(objects)]
+
+
+def _forward_models(ctx: RunContext, config: TrackingSettings, objects: list[str],
+                    training: list[Path]) -> dict[str, Path]:
+    """Per object, the forward model the learned trackers use: the config's, or one fitted now."""
+    if not _needs_model(config):
+        return {}
+    if config.model:
+        return {name: ctx.digest_files([Path(config.model)])[0] for name in objects}
+    tables = ctx.run("extract", extract_push, {"camera_trials": 0}, {"episodes": training})
+    inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
+    handles = [ctx.submit(f"model[{name}]", fit_model,
+                          {"experiment": f"track_{name}", "predictor": "multi_expert", "train_trials": None,
+                           "finger_radius": config.world.finger_radius, "train_dataset": f"train_{name}"},
+                          inputs) for name in objects]
+    outputs = ctx.wait(handles, label="model")
+    return {name: next(iter(output.values())) for name, output in zip(objects, outputs)}
+
+
+def track_and_summarise(ctx: RunContext, experiment: str, scenarios: dict[str, tuple[list[Path], Path | None]],
+                        *, trackers: list[str], filter_params: dict | None = None, lost_bound: float = LOST_BOUND,
+                        seed: int = 0, rerun_episodes: int = 1) -> None:
+    """track[SCENARIO] per scenario (its episodes and forward model), fanned out; then track-summary."""
+    settings = {"experiment": experiment, "trackers": trackers, "filter_params": filter_params,
+                "lost_bound": lost_bound, "seed": seed, "rerun_episodes": rerun_episodes,
+                "blueprint": FLOW_BLUEPRINTS["track"]}
+    handles = [ctx.submit(f"track[{name}]", track_scenario, {**settings, "scenario": name},
+                          {"episodes": paths, **({"predictor": [model]} if model is not None else {})})
+               for name, (paths, model) in scenarios.items()]
+    outputs = ctx.wait(handles, label="track")
+    parts = [path for output in outputs for path in output.values()]
+    ctx.run("track-summary", summarise_track, {"experiment": experiment},
+            {"poses": [p for p in parts if p.name.startswith("track_poses-")],
+             "results": [p for p in parts if p.name.startswith("track_results-")]})
+
+
+def _track(ctx: RunContext, config: TrackingSettings, experiment: str,
+           scenarios: dict[str, tuple[list[Path], Path | None]]) -> None:
+    track_and_summarise(ctx, experiment, scenarios, trackers=list(config.trackers),
+                        filter_params=asdict(config.filter), lost_bound=config.lost_bound, seed=config.seed,
+                        rerun_episodes=config.rerun_episodes)
+
+
+def _metadata_of(path: Path, key: str) -> str:
+    """A recording's `object` or `dataset`: a batch records one object of one data set."""
+    with RecordingReader(path) as reader:
+        batch = reader.metadata().get("batch", {})
+    if key not in batch:
+        raise InputError(f"the recording's batch metadata has no '{key}'", source=path, field="metadata")
+    return batch[key]
