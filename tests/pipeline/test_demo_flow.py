@@ -11,6 +11,7 @@ from mcap.reader import make_reader
 from pipeline import config as configlib
 from pipeline.configs import DemoConfig
 from pipeline.engine import run_flow
+from pipeline.flows.demo import TRACK_ID
 from schemas.channels import PUSH_REQUIRED_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
@@ -37,13 +38,17 @@ def test_run_folder_has_every_part(first_run):
     for part in ("manifest.json", "report.md", "episodes/batch-0000.mcap", "episodes/batch-0001.mcap",
                  "tables/push_steps.parquet", "tables/trials.parquet", "tables/push_results.parquet", "tables/push_summary.parquet",
                  "tables/prediction_errors.parquet", "figures/errors.png", "rerun/extract.rrd",
-                 "rerun/evaluate-multi_expert.rrd", "rerun/evaluate-static.rrd"):
+                 "rerun/evaluate-multi_expert.rrd", "rerun/evaluate-static.rrd", "episodes/track-batch-0002.mcap",
+                 "tables/track_summary.parquet", "tables/track_poses.parquet", "rerun/track-demo.rrd"):
         assert (first_run / part).is_file(), part
     assert {path.name for path in (first_run / "models").iterdir()} == {
         f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")}
     steps = pd.read_parquet(first_run / "tables" / "push_steps.parquet")
-    assert sorted(steps["trial"].unique()) == [0, 1, 2, 3]
-    assert steps.groupby("trial").size().tolist() == [151] * 4
+    assert sorted(steps["trial"].unique()) == [0, 1, 2, 3, TRACK_ID]  # and the filmed push, tracked
+    assert steps.groupby("trial").size().tolist() == [151] * 5
+    tracked = pd.read_parquet(first_run / "tables" / "track_summary.parquet").set_index("motion_model")
+    assert list(tracked.index) == ["static", "learned", "pure_prediction"]
+    assert tracked.loc["learned", "E_mean"] < 0.5 * tracked.loc["pure_prediction", "E_mean"]  # the image corrects
     results = pd.read_parquet(first_run / "tables" / "push_summary.parquet")
     assert set(results["predictor"]) == {"multi_expert", "regression", "physics", "static", "constant_velocity"}
     assert len(pd.read_parquet(first_run / "tables" / "push_results.parquet")) == 5 * 2  # predictors x folds
@@ -72,7 +77,8 @@ def test_a_changed_value_recomputes_its_stage_and_downstream_only(first_run, tmp
     recomputed = sorted(name for name, hit in hits.items() if not hit)
     assert recomputed == ["evaluate"] + sorted(f"predict[{name}@4]" for name in PREDICTORS)
     assert {name for name, hit in hits.items() if hit} == \
-           {"simulate[0]", "simulate[1]", "extract"} | {f"model[{name}]" for name in PREDICTORS}
+           {"simulate[0]", "simulate[1]", "simulate[track:2]", "extract", "track[demo]", "track-summary"} | \
+           {f"model[{name}]" for name in PREDICTORS}
 
 
 def test_a_changed_world_recomputes_everything(first_run, tmp_path):

@@ -1,0 +1,59 @@
+"""The tracker flows end to end at a small size: replay with `track --from`, and `track-exp`'s scenarios."""
+
+import pandas as pd
+import pytest
+
+from pipeline import config as configlib
+from pipeline.cli import main
+from pipeline.engine import run_flow
+from pipeline.flows import FLOWS
+
+SMALL_CAMERA = ["camera.width=160", "camera.height=120", "camera.focal_px=131"]
+
+
+def run_small(flow, out, *overrides, from_dir=None):
+    config = configlib.to_dict(configlib.resolve(FLOWS[flow].config, overrides=list(overrides)))
+    return run_flow(flow, config, out, from_dir=from_dir, show_progress=False)
+
+
+@pytest.fixture(scope="module")
+def filmed(tmp_path_factory):
+    """A push-sim run of two filmed box pushes."""
+    return run_small("push-sim", tmp_path_factory.mktemp("filmed") / "run", "trials=2", "batch_size=2",
+                     "camera.enabled=true", *SMALL_CAMERA)
+
+
+def test_track_replays_recorded_episodes_through_every_tracker(filmed, tmp_path):
+    run = run_small("track", tmp_path / "run", "train_trials=6", "rerun_episodes=1", from_dir=filmed)
+    results = pd.read_parquet(run / "tables" / "track_results.parquet")
+    assert set(results["motion_model"]) == {"static", "learned", "learned_sampling", "pure_prediction"}
+    assert set(results["scenario"]) == {"replay"} and results["episode"].nunique() == 2
+    poses = pd.read_parquet(run / "tables" / "track_poses.parquet")
+    assert len(poses) == 2 * 4 * 301  # every frame of both episodes, per tracker
+    assert poses["error"].notna().sum() == 2 * 4 * 151  # errors where the truth was recorded
+    summary = pd.read_parquet(run / "tables" / "track_summary.parquet").set_index("motion_model")
+    # the filters see the object: far closer than the open-loop model alone
+    assert summary.loc["static", "E_mean"] < summary.loc["pure_prediction", "E_mean"]
+    assert (run / "rerun" / "track-replay.rrd").is_file() and (run / "figures" / "track_accuracy.png").is_file()
+    assert "track_summary" not in (run / "report.md").read_text()  # the placeholder was filled
+    assert "| replay | static |" in (run / "report.md").read_text()
+
+
+def test_track_exp_records_and_tracks_its_four_scenarios(tmp_path):
+    run = run_small("track-exp", tmp_path / "run", "pushes=1", "hard_pushes=1", "train_trials=6",
+                    "blur_subframes=2", "rerun_episodes=0", 'trackers=["static", "learned"]', *SMALL_CAMERA)
+    summary = pd.read_parquet(run / "tables" / "track_summary.parquet")
+    assert set(summary["scenario"]) == {"accuracy", "occlusion", "blur", "occlusion_blur"}
+    assert set(summary["motion_model"]) == {"static", "learned"}
+    trials = pd.read_parquet(run / "tables" / "trials.parquet")
+    assert set(trials["object"]) == {"box", "tall_box"}  # the models' training pushes, per object
+    assert sorted((run / "models").glob("*.joblib")) == [run / "models" / "track_box-multi_expert.joblib",
+                                                          run / "models" / "track_tall_box-multi_expert.joblib"]
+
+
+def test_tracking_a_run_without_camera_names_the_missing_channel(tmp_path, capsys):
+    plain = run_small("push-sim", tmp_path / "plain", "trials=1", "batch_size=1")
+    status = main(["run", "track", "--from", str(plain)])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and len(err.splitlines()) == 1
+    assert "/camera/calibration" in err and "batch-0000.mcap" in err
