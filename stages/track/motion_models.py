@@ -9,10 +9,10 @@
   the probabilistic framework"), so the cloud keeps the spread of plausible outcomes while the
   image cannot correct it.
 
-The forward models predict one step of their training data (`steps_per_second`, 15 Hz), the
-camera runs faster (30 Hz): at every frame the model predicts the step ahead from the current
-estimate and the finger's motion over that step, and the particles move by the share of it that
-one frame takes (`se3.power`, along the motion's screw).
+The forward models predict one step of their training data (15 Hz); the camera runs faster
+(30 Hz). At the first frame of each step the model predicts the step from the tracker's estimate
+and the finger's motion over it, and in each frame of the step the particles move by the share
+of it that one frame takes (`se3.power`, along the motion's screw).
 """
 
 from __future__ import annotations
@@ -55,19 +55,26 @@ class LearnedMotion:
         self.predictor, self.model, self.finger = predictor, model, np.asarray(finger, dtype=float)
         self.frames_per_step, self.sampling = frames_per_step, sampling
         self.yaw = push_yaw(self.finger)
+        self._share: np.ndarray | None = None  # the current step's motion per frame
 
     def motion(self, T_world_object: np.ndarray, frame: int, n: int, rng: np.random.Generator) -> np.ndarray:
-        """Body-frame motion from frame `frame` − 1 to `frame`: (4, 4), or (n, 4, 4) when sampling."""
+        """Body-frame motion from frame `frame` − 1 to `frame`: (4, 4), or (n, 4, 4) when sampling.
+
+        A step is predicted at its first frame, from the estimate then, and its shares serve the
+        frames within it: one prediction per step of the model, not per camera frame."""
         start = frame - 1
-        end = min(start + self.frames_per_step, len(self.finger) - 1)
-        if end <= start:
-            return np.eye(4)
-        finger, finger_next = self.finger[start], self.finger[end]
-        if self.sampling:
-            after = self.predictor.sample_step(self.model, T_world_object, finger, finger_next, self.yaw, n, rng)
-        else:
-            after = self.predictor.predict_step(self.model, T_world_object, finger, finger_next, self.yaw)
-        return se3.power(se3.relative(T_world_object, after), 1.0 / (end - start))
+        if start % self.frames_per_step == 0 or self._share is None or self._share.shape[:-2] != (
+                (n,) if self.sampling else ()):
+            end = min(start + self.frames_per_step, len(self.finger) - 1)
+            if end <= start:
+                return np.eye(4)
+            finger, finger_next = self.finger[start], self.finger[end]
+            if self.sampling:
+                after = self.predictor.sample_step(self.model, T_world_object, finger, finger_next, self.yaw, n, rng)
+            else:
+                after = self.predictor.predict_step(self.model, T_world_object, finger, finger_next, self.yaw)
+            self._share = se3.power(se3.relative(T_world_object, after), 1.0 / (end - start))
+        return self._share
 
 
 def motion_model(name: str, predictor: PushPredictor | None, model: ObjectModel, finger: np.ndarray,

@@ -52,34 +52,58 @@ class PinholeCamera:
 
 @dataclass(frozen=True)
 class ImageCues:
-    """One frame prepared for matching: blurred gradient structure tensor and hue.
+    """One frame (or a window of it) prepared for matching: blurred gradient structure tensor and hue.
 
     Attributes:
-        tensor: (H, W, 3) float32 blurred (gx², gx·gy, gy²) of the grey image.
-        edge_level: gradient magnitude that counts as a strong edge in this frame.
-        hue: (H, W) float32 hue in degrees [0, 360).
-        colourful: (H, W) bool, saturated and bright enough for hue to mean something.
+        tensor: (h, w, 3) float32 blurred (gx², gx·gy, gy²) of the grey image.
+        edge_level: gradient magnitude that counts as a strong edge in this window.
+        hue: (h, w) float32 hue in degrees [0, 360).
+        colourful: (h, w) bool, saturated and bright enough for hue to mean something.
+        origin: (x, y) pixel of the window's top-left corner in the frame.
     """
 
     tensor: np.ndarray
     edge_level: float
     hue: np.ndarray
     colourful: np.ndarray
+    origin: tuple[int, int] = (0, 0)
 
 
-def image_cues(image_bgr: np.ndarray, spread_px: float) -> ImageCues:
-    """Gradient tensor (blurred by `spread_px`, the observation noise) and hue of a BGR frame."""
+def image_cues(image_bgr: np.ndarray, spread_px: float, window: tuple[int, int, int, int] | None = None) -> ImageCues:
+    """Gradient tensor (blurred by `spread_px`, the observation noise) and hue of a BGR frame.
+
+    Args:
+        window: (x0, y0, x1, y1) the part of the frame the hypotheses can reach, None for all of
+            it; the work is only done there (the object covers a small part of a frame).
+    """
+    x0, y0, x1, y1 = window if window is not None else (0, 0, image_bgr.shape[1], image_bgr.shape[0])
+    image_bgr = image_bgr[y0:y1, x0:x1]
     grey = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2GRAY).astype(np.float32)
     gx = cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3) / 8.0
     gy = cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3) / 8.0
     tensor = np.dstack([gx * gx, gx * gy, gy * gy])
     if spread_px > 0.3:
         tensor = cv2.GaussianBlur(tensor, (0, 0), spread_px)
-    magnitude = np.sqrt(tensor[::4, ::4, 0] + tensor[::4, ::4, 2])
+    magnitude = np.sqrt(tensor[::2, ::2, 0] + tensor[::2, ::2, 2])
     edge_level = max(float(np.percentile(magnitude, EDGE_LEVEL_PERCENTILE)), 1e-3)
     hsv = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2HSV)
     colourful = (hsv[..., 1] >= MIN_SATURATION) & (hsv[..., 2] >= MIN_VALUE)
-    return ImageCues(tensor, edge_level, hsv[..., 0].astype(np.float32) * 2.0, colourful)
+    return ImageCues(tensor, edge_level, hsv[..., 0].astype(np.float32) * 2.0, colourful, (x0, y0))
+
+
+def window_around(camera: PinholeCamera, T_world_object: np.ndarray, corners: np.ndarray,
+                  margin_px: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) the image window that holds the projected `corners` (N, 3, object frame) of
+    every pose, widened by `margin_px`, clipped to the frame."""
+    uv, depth = project(camera, T_world_object, corners)
+    uv = uv[depth > 0]
+    if len(uv) == 0:
+        return 0, 0, camera.width, camera.height
+    low = np.floor(uv.min(axis=0)).astype(int) - margin_px
+    high = np.ceil(uv.max(axis=0)).astype(int) + margin_px + 1
+    x0, y0 = max(int(low[0]), 0), max(int(low[1]), 0)
+    x1, y1 = min(int(high[0]), camera.width), min(int(high[1]), camera.height)
+    return (x0, y0, max(x1, x0 + 1), max(y1, y0 + 1))
 
 
 def project(camera: PinholeCamera, T_world_object: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -116,11 +140,14 @@ def _facing(camera: PinholeCamera, T_world_object: np.ndarray, points: np.ndarra
     return ((flat.reshape(-1, 3) @ eye.T).T > offset).reshape(len(eye), *normals.shape[:-1])
 
 
-def _lookup(camera: PinholeCamera, uv: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Flat pixel indices of the points (clipped) and whether each lands in front of the camera, in the image."""
-    u, v = np.rint(uv[..., 0]).astype(np.intp), np.rint(uv[..., 1]).astype(np.intp)
-    inside = (depth > 0) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
-    return np.clip(v, 0, camera.height - 1) * camera.width + np.clip(u, 0, camera.width - 1), inside
+def _lookup(cues: ImageCues, uv: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices into the cues' window of the points' pixels (clipped) and whether each lands in
+    front of the camera, inside the window."""
+    height, width = cues.hue.shape
+    u = np.rint(uv[..., 0]).astype(np.intp) - cues.origin[0]
+    v = np.rint(uv[..., 1]).astype(np.intp) - cues.origin[1]
+    inside = (depth > 0) & (u >= 0) & (u < width) & (v >= 0) & (v < height)
+    return np.clip(v, 0, height - 1) * width + np.clip(u, 0, width - 1), inside
 
 
 def edge_scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_world_object: np.ndarray) -> np.ndarray:
@@ -136,7 +163,7 @@ def edge_scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, 
     dv = camera.K[1, 1] * (d[..., 1] * z - p[..., 1] * d[..., 2])
     norm = np.maximum(np.hypot(du, dv), 1e-12)
     nx, ny = -dv / norm, du / norm
-    index, inside = _lookup(camera, uv, depth)
+    index, inside = _lookup(cues, uv, depth)
     J = cues.tensor.reshape(-1, 3)[index]  # (P, E, 3)
     across = J[..., 0] * nx * nx + 2.0 * J[..., 1] * nx * ny + J[..., 2] * ny * ny
     energy = J[..., 0] + J[..., 2] + (EDGE_FLOOR * cues.edge_level) ** 2
@@ -153,7 +180,7 @@ def hue_scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T
     points, hue = appearance.surface_points[known], appearance.surface_hue[known]
     shown = _facing(camera, T, points, appearance.surface_normals[known])
     uv, depth = project(camera, T, points)
-    index, inside = _lookup(camera, uv, depth)
+    index, inside = _lookup(cues, uv, depth)
     difference = np.abs((cues.hue.reshape(-1)[index] - hue + 180.0) % 360.0 - 180.0)
     agreement = np.maximum(1.0 - difference / HUE_TOLERANCE_DEG, 0.0) * (inside & cues.colourful.reshape(-1)[index])
     return _mean_where(agreement, shown)
@@ -179,7 +206,7 @@ def learn_hue(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_
     T = np.asarray(T_world_object)[None]
     shown = _facing(camera, T, appearance.surface_points, appearance.surface_normals)[0]
     uv, depth = project(camera, T, appearance.surface_points)
-    index, inside = _lookup(camera, uv[0], depth[0])
+    index, inside = _lookup(cues, uv[0], depth[0])
     seen = shown & inside & cues.colourful.reshape(-1)[index]
     return appearance.with_hue(np.where(seen, cues.hue.reshape(-1)[index], appearance.surface_hue))
 

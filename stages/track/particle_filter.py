@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from schemas.errors import InputError
 from stages.common import se3
 from stages.track.appearance import Appearance
-from stages.track.observation import CUES, ImageCues, PinholeCamera, image_cues, scores
+from stages.track.observation import CUES, ImageCues, PinholeCamera, image_cues, scores, window_around
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,9 @@ class ParticleFilter:
                  rng: np.random.Generator | int | None = 0):
         self.appearance, self.camera, self.params = appearance, camera, params
         self.rng = np.random.default_rng(rng)
+        low, high = appearance.edge_points.min(axis=0), appearance.edge_points.max(axis=0)
+        self._corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
+                                  for z in (low[2], high[2])])  # of the model's bounding box
 
     def start(self, T_world_object: np.ndarray, image: np.ndarray) -> FrameEstimate:
         """All particles at the initial pose (the paper initialises by recognition); the first
@@ -139,9 +142,11 @@ class ParticleFilter:
         return FrameEstimate(self.pose, self.confidence, self.particles, visual)
 
     def _cues(self, image: np.ndarray) -> ImageCues:
-        """The frame's cues, its edges spread by the observation noise (1 − c)σ₀ (Eq. 10)."""
+        """The frame's cues, its edges spread by the observation noise (1 − c)σ₀ (Eq. 10), in the
+        window the particles can see."""
         spread = max((1.0 - self.confidence) * self.params.sigma_pixels, self.params.min_sigma_pixels)
-        return image_cues(image, spread)
+        window = window_around(self.camera, self.particles, self._corners, int(np.ceil(3.0 * spread)) + 2)
+        return image_cues(image, spread, window)
 
     def _weigh(self, cues: ImageCues, particles: np.ndarray) -> np.ndarray:
         return scores(self.appearance, self.camera, cues, particles, self.params.cue)

@@ -61,10 +61,11 @@ def test_learned_motion_spreads_a_predicted_step_over_its_frames(episode):
     predictor, twin = (ExpertPredictor(experts=("global",)).fit([trial]) for _ in range(2))
     moves = LearnedMotion(predictor, trial.model, episode.finger, frames_per_step=2)
     T = episode.T_world_object_observed[40]
-    frame = 2 * 40 + 1
+    frame = 2 * 40 + 1  # the first frame of step 40
     step = se3.relative(T, twin.predict_step(trial.model, T, episode.finger[80], episode.finger[82], moves.yaw))
     half = moves.motion(T, frame, 1, np.random.default_rng(0))
     np.testing.assert_allclose(half @ half, step, atol=1e-9)
+    np.testing.assert_array_equal(moves.motion(T @ half, frame + 1, 1, None), half)  # the step's second frame
     sampled = LearnedMotion(predictor, trial.model, episode.finger, 2, sampling=True).motion(
         T, frame, 50, np.random.default_rng(0))
     assert sampled.shape == (50, 4, 4)
