@@ -1,0 +1,89 @@
+"""The tactile array sensor model of the TRO paper (Eqs. 11, 12): point contacts to texel images.
+
+RobWorkSim's model, written here by hand because no library has it: each point force f at (a, b)
+on a pad deforms the surface by h(x, y) = (f · n) max(−β + α / (1 + x² + y²), 0), with (x, y) the
+offset from the contact in millimetres, and each texel reads the integral of h over its area
+(Eq. 11), approximated by the rectangle rule on a grid of sub-points. The response is linear in
+the force, so the images of several contacts add. A real pad then adds noise, saturates and
+quantises: its readings are whole numbers of a 12-bit converter.
+
+The pads of the Schunk hand (Weiss Robotics DSA 9205): proximal 14 × 6 and distal 13 × 6 texels,
+3.4 mm apart. α and β are the paper's fitted parameters; the paper does not print them, so the
+defaults give a footprint of about a texel's size (h vanishes 3 mm from the contact) and a reading
+of about 350 of 4095 in the texel under a 1 N press, so that a pad saturates near 12 N on one spot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TEXEL_PITCH = 0.0034  # m
+
+
+@dataclass(frozen=True)
+class PadShape:
+    """A texel array: rows along the finger, columns across it."""
+
+    rows: int
+    cols: int
+    pitch: float = TEXEL_PITCH
+
+    @property
+    def size(self) -> tuple[float, float]:
+        """(length, width) of the sensing area, m."""
+        return self.rows * self.pitch, self.cols * self.pitch
+
+
+PROXIMAL = PadShape(14, 6)
+DISTAL = PadShape(13, 6)
+
+
+@dataclass(frozen=True)
+class TactileParams:
+    """Sensor model parameters; `alpha` in 1/mm², so that a texel reads force-like units."""
+
+    alpha: float = 1.0  # 1/mm²
+    beta: float = 0.1  # 1/mm²: h is zero beyond sqrt(alpha / beta − 1) mm = 3 mm
+    gain: float = 100.0  # raw counts per N of integrated deformation (N/mm² · mm²)
+    noise: float = 5.0  # counts, standard deviation of the reading noise
+    saturation: int = 4095  # 12-bit readings
+    subsamples: int = 6  # rectangle-rule points per texel side: within 1 % of the exact integral
+
+
+def deformation(x_mm: np.ndarray, y_mm: np.ndarray, normal_force: np.ndarray, params: TactileParams) -> np.ndarray:
+    """Eq. (12): the surface deformation at offsets (x, y) [mm] from point forces of normal
+    component `normal_force` [N] (broadcast together)."""
+    return normal_force * np.maximum(-params.beta + params.alpha / (1.0 + x_mm**2 + y_mm**2), 0.0)
+
+
+def ideal_image(shape: PadShape, points: np.ndarray, normal_forces: np.ndarray, params: TactileParams) -> np.ndarray:
+    """Eq. (11) without noise: (rows, cols) integrated deformation of point contacts.
+
+    Args:
+        points: (K, 2) contact positions on the pad, m: (along the rows, across the columns), from
+            the pad's corner at texel (0, 0)'s outer corner.
+        normal_forces: (K,) the forces' components along the texel normal, N (pressing: positive).
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    normal_forces = np.maximum(np.asarray(normal_forces, dtype=float).reshape(-1), 0.0)
+    s = params.subsamples
+    offsets = (np.arange(s) + 0.5) / s  # sub-point centres within a texel, in texels
+    rows = (np.arange(shape.rows)[:, None] + offsets[None, :]).reshape(-1) * shape.pitch
+    cols = (np.arange(shape.cols)[:, None] + offsets[None, :]).reshape(-1) * shape.pitch
+    x = (rows[None, :] - points[:, :1]) * 1000.0  # (K, rows·s) mm
+    y = (cols[None, :] - points[:, 1:]) * 1000.0  # (K, cols·s) mm
+    h = deformation(x[:, :, None], y[:, None, :], normal_forces[:, None, None], params).sum(axis=0)
+    cell_mm2 = (shape.pitch * 1000.0 / s) ** 2
+    return h.reshape(shape.rows, s, shape.cols, s).sum(axis=(1, 3)) * cell_mm2
+
+
+def pad_image(shape: PadShape, points: np.ndarray, normal_forces: np.ndarray, params: TactileParams,
+              rng: np.random.Generator | None = None) -> np.ndarray:
+    """(rows, cols) uint16 readings: the ideal image scaled by the gain, with noise (if `rng`),
+    saturated and quantised as the pad's converter does; no contact reads (noisy) zero."""
+    raw = params.gain * ideal_image(shape, points, normal_forces, params)
+    if rng is not None and params.noise > 0:
+        raw = raw + rng.normal(0.0, params.noise, size=raw.shape)
+    return np.clip(np.rint(raw), 0, params.saturation).astype(np.uint16)
