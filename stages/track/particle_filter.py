@@ -1,10 +1,16 @@
 """Sequential importance resampling over the object's pose (tracker paper, Section V-A).
 
 One frame, as in the paper's Fig. 3: move every particle by the motion model (Eq. 7; the static
-model of Eq. 8 does not move them), perturb it by system noise whose spread shrinks with the
-previous frame's confidence, σ = (1 − c)σ₀ (Eq. 10), weigh it by its match with the image
-(Eq. 9), and resample. With iterative filtering the perturb-weigh-resample loop runs more than
-once per frame, each time with the confidence just measured.
+model of Eq. 8 does not move them), perturb it by system noise σ = (1 − c)σ₀ (Eq. 10), weigh it by
+its match with the image (Eq. 9), and resample. With iterative filtering the
+perturb-weigh-resample loop runs more than once per frame.
+
+Confidence: c is the particles' mean match, each weighted as resampling weighs it (the mean over
+the resampled set), so it says how well the cloud the filter keeps explains the frame. The
+noise of Eq. (10) is scaled per particle by its own match in the last frame: a hypothesis that
+explains the image well is perturbed little, a poor one searches widely; the best particle is
+kept as it is, so a frame can never lose the best pose found. The image's edges are spread by the
+observation noise (1 − c) · 4 px in the same way.
 
 Below the confidence threshold c_th (Eq. 11) the tracker relies on the motion model alone: no
 noise, and no resampling either, so the image cannot drag the particles to whatever else it
