@@ -107,6 +107,8 @@ def _run(args) -> int:
 
     config = _resolved_config(args)
     check_runner(args.runner, args.workers)
+    if args.from_dir is None and get_flow(args.flow).needs_from:
+        raise InputError(f"flow '{args.flow}' replays recordings: give a run folder with --from DIR", source="--from")
     if args.from_dir is not None:
         if not args.from_dir.is_dir():
             raise InputError("run folder not found", source=args.from_dir, field="--from")

@@ -28,6 +28,7 @@ class FlowSpec:
     body: str  # "module:function", imported only when the flow runs
     check_from: Callable[[Path], None] | None = None  # validates a `--from` run folder early
     template: str | None = None  # report template in dashboards/reports/ (default: the flow's name)
+    needs_from: bool = False  # only re-processes recordings: `--from` is required
 
     def load_body(self) -> Callable:
         """The flow body `fn(ctx, config)`."""
@@ -60,7 +61,7 @@ FLOWS = {
           )),
         FlowSpec("track", "replay the camera episodes of --from DIR through the trackers (static, learned, "
                           "sampling, pure prediction)", TrackConfig, "pipeline.flows.tracking:track",
-                 check_camera_recordings),
+                 check_camera_recordings, needs_from=True),
         FlowSpec("track-exp", "tracker paper experiments: accuracy, occlusion, blur, occlusion with blur; "
                               "with and without the learned motion model", TrackExpConfig,
                  "pipeline.flows.tracking:track_exp", check_push_recordings),

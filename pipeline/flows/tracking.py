@@ -25,9 +25,8 @@ SCENARIO_IDS = {"accuracy": 0, "occlusion": 100_000, "blur": 200_000, "occlusion
 
 
 def track(ctx: RunContext, config: TrackConfig) -> None:
-    """`--from` camera episodes → (forward model per object) → track[replay] → track-summary → report."""
-    if ctx.from_dir is None:
-        raise InputError("track replays recordings: give the run folder with --from DIR", source="--from")
+    """`--from` camera episodes (the CLI insists on one) → (forward model per object) → track[replay]
+    → track-summary → report."""
     by_object: dict[str, list[Path]] = {}
     for path in recordings_from(ctx):
         by_object.setdefault(_metadata_of(path, "object"), []).append(path)

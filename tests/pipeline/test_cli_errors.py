@@ -28,6 +28,9 @@ def run_cli(capsys, *argv):
     (["run", "demo", "--from", "/nonexistent/run"], "/nonexistent/run"),
     (["run", "demo", "--runner", "spark"], "spark"),
     (["run", "demo", "--workers", "0"], "--workers"),
+    (["run", "track"], "--from"),
+    (["run", "track-exp", "--set", "filter.cue=sift"], "filter.cue"),
+    (["run", "track-exp", "--set", "trackers=['kalman']"], "trackers"),
     (["serve", "demo", "--cron", "every day"], "every day"),
     (["report", "/nonexistent/run"], "/nonexistent/run"),
 ])
