@@ -249,5 +249,8 @@ TRACK_SUMMARY = table(
     "track_summary",
     "One row per experiment, scenario and tracker, over its episodes.",
     [*_TRACK_KEYS, field("episodes", pa.int32(), "1", "episodes tracked"), *_TRACK_ERRORS,
-     field("E_mean_std", pa.float64(), "m", "standard deviation over episodes of E_mean")],
+     field("E_mean_std", pa.float64(), "m", "standard deviation over episodes of E_mean"),
+     field("E_mean_kept", pa.float64(), "m", "E_mean over the episodes the static tracker never lost (the "
+           "paper's selection for its accuracy comparison); null when it lost all or did not run"),
+     field("episodes_kept", pa.int32(), "1", "episodes the static tracker never lost")],
 )

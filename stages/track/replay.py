@@ -110,12 +110,23 @@ def summarise_track(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
 
 
 def summarise(results: pd.DataFrame) -> pd.DataFrame:
-    """Per experiment, scenario and tracker: means over episodes (E_max: the largest)."""
-    grouped = results.groupby(["experiment", "scenario", "motion_model"], sort=False)
+    """Per experiment, scenario and tracker: means over episodes (E_max: the largest).
+
+    `E_mean_kept` averages only the episodes the static tracker never lost: the paper compares
+    accuracy with and without prediction on those pushes alone (Section VI-A).
+    """
+    keys = ["experiment", "scenario", "motion_model"]
+    grouped = results.groupby(keys, sort=False)
     table = grouped[["E_mean", "lost_fraction", "fps"]].mean()
     table["E_max"] = grouped["E_max"].max()
     table["E_mean_std"] = grouped["E_mean"].std(ddof=0)
     table["episodes"] = grouped.size()
+    static = results[results["motion_model"] == "static"]
+    kept = static.loc[static["lost_fraction"] == 0.0, ["experiment", "scenario", "episode"]]
+    on_kept = results.merge(kept, on=["experiment", "scenario", "episode"]).groupby(keys, sort=False)
+    table["E_mean_kept"] = on_kept["E_mean"].mean()
+    table["episodes_kept"] = on_kept.size()
+    table["episodes_kept"] = table["episodes_kept"].fillna(0).astype(int)
     return table.reset_index()
 
 
