@@ -44,20 +44,22 @@ MAX_SPEED = 1.0  # rad/s
 
 @dataclass(frozen=True)
 class Pad:
-    """A tactile pad: which segment (link) carries it and its texel array."""
+    """A tactile pad: which segment (link) carries it, its texel array, and where it starts along
+    the segment (m from the joint): proximal pads in the middle of their segment, distal ones
+    reaching to the fingertip, as on the SDH."""
 
     name: str  # e.g. "finger1_proximal"
     shape: PadShape
-    length: float  # of the segment it lies on, m
+    start: float
 
     @property
     def link(self) -> str:
         return f"{self.name}_link"
 
 
-PADS = tuple(Pad(f"{finger}_{segment}", shape, length) for finger in FINGERS
-             for segment, shape, length in (("proximal", PROXIMAL, PROXIMAL_LENGTH),
-                                            ("distal", DISTAL, DISTAL_LENGTH)))
+PADS = tuple(Pad(f"{finger}_{segment}", shape, start) for finger in FINGERS
+             for segment, shape, start in (("proximal", PROXIMAL, (PROXIMAL_LENGTH - PROXIMAL.size[0]) / 2),
+                                           ("distal", DISTAL, DISTAL_LENGTH - DISTAL.size[0] - 0.002)))
 
 
 def finger_bases() -> dict[str, tuple[float, float, float]]:

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from stages.common import se3
+from stages.common.bodies import object_shapes
 from stages.common.bullet import pybullet
 from stages.push import textures
 from stages.push.camera import Camera, CameraParams
@@ -106,7 +107,7 @@ class PushWorld:
         if self.model.urdf is not None:
             body = pybullet.loadURDF(self.model.urdf, **self._p)
         else:
-            collision, visual = self._object_shapes()
+            collision, visual = object_shapes(self.client, self.model.parts, visual=self.camera is not None)
             body = pybullet.createMultiBody(self.model.mass * self.params.mass_scale, collision, visual,
                                             baseInertialFramePosition=list(self.params.com_offset), **self._p)
             if self.camera is not None:
@@ -116,33 +117,6 @@ class PushWorld:
                                 rollingFriction=self.params.rolling_friction, restitution=self.params.restitution,
                                 **self._p)
         return body
-
-    def _object_shapes(self) -> tuple[int, int]:
-        """Collision (and, with a camera, visual) shapes of the object's parts."""
-        parts = self.model.parts
-        if parts[0].shape == "mesh":  # a user mesh: one convex hull
-            vertices = parts[0].vertices.tolist()
-            collision = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=vertices, **self._p)
-            visual = -1
-            if self.camera is not None:
-                visual = pybullet.createVisualShape(pybullet.GEOM_MESH, vertices=vertices,
-                                                    indices=parts[0].faces.ravel().tolist(), **self._p)
-            return collision, visual
-        arguments = dict(
-            shapeTypes=[pybullet.GEOM_BOX if p.shape == "box" else pybullet.GEOM_CYLINDER for p in parts],
-            halfExtents=[list(p.size) if p.shape == "box" else [0, 0, 0] for p in parts],
-            radii=[p.size[0] if p.shape == "cylinder" else 0.0 for p in parts],
-            lengths=[2 * p.size[1] if p.shape == "cylinder" else 0.0 for p in parts],
-        )
-        poses = [se3.to_pos_quat(p.T_object_part) for p in parts]
-        positions, orientations = [q[0].tolist() for q in poses], [q[1].tolist() for q in poses]
-        collision = pybullet.createCollisionShapeArray(**arguments, collisionFramePositions=positions,
-                                                       collisionFrameOrientations=orientations, **self._p)
-        visual = -1
-        if self.camera is not None:
-            visual = pybullet.createVisualShapeArray(**arguments, visualFramePositions=positions,
-                                                     visualFrameOrientations=orientations, **self._p)
-        return collision, visual
 
     def _make_finger(self) -> tuple[int, int]:
         radius = self.params.finger_radius

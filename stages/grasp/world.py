@@ -1,0 +1,227 @@
+"""The grasp world: a pybullet scene with a table, one object and the three-finger hand on a wrist.
+
+It stands in for the robot of the TRO and ICRA papers. The wrist is free-floating: a strong fixed
+constraint holds the palm at a commanded pose, so the hand can be placed, lifted, carried and
+turned. The fingers close as the SDH's do: every finger joint at a constant velocity under a
+torque limit, until the hand is static (no tactile change) or fully closed. The tactile pads read
+pybullet's contact points on the segments' inner faces through the sensor model of `tactile`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stages.common import se3
+from stages.common.bodies import object_shapes
+from stages.common.bullet import pybullet
+from stages.grasp import hand
+from stages.grasp.tactile import TactileParams, pad_image
+from stages.push.objects import ObjectModel
+
+PHYSICS_HZ = 240
+
+
+@dataclass(frozen=True)
+class GraspWorldParams:
+    """Physical parameters of the grasp world (SI units) and how the fingers close."""
+
+    finger_friction: float = 0.8  # rubber pads on plastic
+    table_friction: float = 0.5
+    close_speed: float = 0.6  # rad/s of every finger joint while closing
+    max_torque: float = hand.MAX_TORQUE  # N·m
+    wrist_force: float = 2000.0  # N: how hard the wrist holds its pose
+    sample_hz: int = 30  # tactile and joint samples per second while closing
+    static_seconds: float = 0.3  # closed when the readings stay this long ...
+    static_tolerance: float = 30.0  # ... within this many counts of each texel
+    max_close_seconds: float = 3.0
+    solver_iterations: int = 100
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One reading while closing: the six pads' images and the seven joint angles."""
+
+    t: float  # s since closing began
+    tactile: dict[str, np.ndarray]  # pad name -> (rows, cols) uint16
+    joints: np.ndarray  # (7,) rad, in hand.JOINTS order
+
+
+class GraspWorld:
+    """One pybullet DIRECT instance holding the table, an object and the hand.
+
+    Args:
+        model: the object.
+        params: the world's physics and closing behaviour.
+        tactile: the pads' sensor model.
+        mass_scale, com_offset: the object's true mass (× its model's) and centre-of-mass offset
+            (m, object frame), which a model of it need not know.
+    """
+
+    def __init__(self, model: ObjectModel, params: GraspWorldParams = GraspWorldParams(),
+                 tactile: TactileParams = TactileParams(), mass_scale: float = 1.0,
+                 com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)):
+        self.model, self.params, self.tactile_params = model, params, tactile
+        self.client = pybullet.connect(pybullet.DIRECT)
+        self._p = dict(physicsClientId=self.client)
+        pybullet.setPhysicsEngineParameter(fixedTimeStep=1.0 / PHYSICS_HZ, numSolverIterations=params.solver_iterations,
+                                           enableConeFriction=1, deterministicOverlappingPairs=1, **self._p)
+        pybullet.setGravity(0.0, 0.0, -9.81, **self._p)
+        self.table = pybullet.createMultiBody(0.0, pybullet.createCollisionShape(pybullet.GEOM_PLANE, **self._p),
+                                              **self._p)
+        pybullet.changeDynamics(self.table, -1, lateralFriction=params.table_friction, **self._p)
+        collision, _ = object_shapes(self.client, model.parts)
+        self.object = pybullet.createMultiBody(model.mass * mass_scale, collision, -1,
+                                               baseInertialFramePosition=list(com_offset), **self._p)
+        pybullet.changeDynamics(self.object, -1, lateralFriction=1.0, spinningFriction=0.002, **self._p)
+        inertial = pybullet.getDynamicsInfo(self.object, -1, **self._p)
+        self._T_object_inertial = se3.from_pos_quat(np.array(inertial[3]), np.array(inertial[4]))
+        self.hand = pybullet.loadURDF(str(hand.URDF_PATH), basePosition=[0, 0, 1], **self._p)
+        self._joints = {pybullet.getJointInfo(self.hand, j, **self._p)[1].decode(): j
+                        for j in range(pybullet.getNumJoints(self.hand, **self._p))}
+        self._links = {pybullet.getJointInfo(self.hand, j, **self._p)[12].decode(): j
+                       for j in range(pybullet.getNumJoints(self.hand, **self._p))}
+        for link in range(-1, pybullet.getNumJoints(self.hand, **self._p)):
+            pybullet.changeDynamics(self.hand, link, lateralFriction=params.finger_friction, **self._p)
+        self._wrist = pybullet.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+                                                [0, 0, 1], **self._p)
+        self._rotation = 0.0
+
+    def close(self) -> None:
+        pybullet.disconnect(**self._p)
+
+    def __enter__(self) -> GraspWorld:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- placing ---------------------------------------------------------------------------
+
+    def place_object(self, T_world_object: np.ndarray) -> None:
+        """Put the object at a pose, at rest."""
+        position, quat = se3.to_pos_quat(T_world_object @ self._T_object_inertial)
+        pybullet.resetBasePositionAndOrientation(self.object, position.tolist(), quat.tolist(), **self._p)
+        pybullet.resetBaseVelocity(self.object, [0, 0, 0], [0, 0, 0], **self._p)
+
+    def object_pose(self) -> np.ndarray:
+        """The object frame's pose in the world, 4x4."""
+        position, quat = pybullet.getBasePositionAndOrientation(self.object, **self._p)
+        return se3.from_pos_quat(np.array(position), np.array(quat)) @ se3.inverse(self._T_object_inertial)
+
+    def place_hand(self, T_world_hand: np.ndarray) -> None:
+        """Put the palm at a pose at once (no motion through the scene) and hold it there."""
+        position, quat = se3.to_pos_quat(T_world_hand)
+        pybullet.resetBasePositionAndOrientation(self.hand, position.tolist(), quat.tolist(), **self._p)
+        pybullet.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0], **self._p)
+        self.hold_hand(T_world_hand)
+
+    def hold_hand(self, T_world_hand: np.ndarray) -> None:
+        """Command the wrist to a pose; the palm follows over the next steps."""
+        position, quat = se3.to_pos_quat(T_world_hand)
+        pybullet.changeConstraint(self._wrist, position.tolist(), quat.tolist(), maxForce=self.params.wrist_force,
+                                  **self._p)
+
+    def hand_pose(self) -> np.ndarray:
+        position, quat = pybullet.getBasePositionAndOrientation(self.hand, **self._p)
+        return se3.from_pos_quat(np.array(position), np.array(quat))
+
+    def preshape(self, rotation: float, proximal: float, distal: float) -> None:
+        """Set the 7th joint and every finger's proximal and distal joints (rad), and hold them."""
+        self._rotation = rotation
+        targets = {"finger1_rotation": rotation, "finger3_rotation": rotation}
+        for finger in hand.FINGERS:
+            targets[f"{finger}_proximal"], targets[f"{finger}_distal"] = proximal, distal
+        for name, angle in targets.items():
+            pybullet.resetJointState(self.hand, self._joints[name], angle, 0.0, **self._p)
+            pybullet.setJointMotorControl2(self.hand, self._joints[name], pybullet.POSITION_CONTROL,
+                                           targetPosition=angle, force=self.params.max_torque, **self._p)
+
+    # --- acting ----------------------------------------------------------------------------
+
+    def step(self, seconds: float) -> None:
+        for _ in range(max(1, int(round(seconds * PHYSICS_HZ)))):
+            pybullet.stepSimulation(**self._p)
+
+    def close_fingers(self, rng: np.random.Generator | None = None) -> list[Sample]:
+        """Close every finger joint at constant velocity under the torque limit until the readings
+        stay still (`static_seconds`) or the fingers reach their limits; the samples from the first
+        contact on (the papers' grasp sequence). The fingers keep pressing afterwards."""
+        params = self.params
+        for finger in hand.FINGERS:
+            for segment in ("proximal", "distal"):
+                pybullet.setJointMotorControl2(self.hand, self._joints[f"{finger}_{segment}"],
+                                               pybullet.VELOCITY_CONTROL, targetVelocity=params.close_speed,
+                                               force=params.max_torque, **self._p)
+        period = 1.0 / params.sample_hz
+        samples: list[Sample] = []
+        still = 0.0
+        for tick in range(int(params.max_close_seconds * params.sample_hz)):
+            self.step(period)
+            sample = Sample((tick + 1) * period, self.tactile(rng), self.joint_angles())
+            touching = any(image.max() > 4 * self.tactile_params.noise for image in sample.tactile.values())
+            if samples or touching:
+                if samples and all(np.abs(sample.tactile[name].astype(float) - samples[-1].tactile[name]).max()
+                                   <= params.static_tolerance for name in sample.tactile):
+                    still += period
+                else:
+                    still = 0.0
+                samples.append(sample)
+            if still >= params.static_seconds or self._fully_closed():
+                break
+        return samples
+
+    def _fully_closed(self) -> bool:
+        upper = hand.JOINT_LIMITS["proximal"][1] - 0.02
+        return all(self.joint_angles()[1:] >= upper)
+
+    # --- sensing ---------------------------------------------------------------------------
+
+    def joint_angles(self) -> np.ndarray:
+        """(7,) the SDH's joint angles, rad: the rotation, then proximal and distal per finger."""
+        names = ["finger1_rotation", *hand.JOINTS[1:]]
+        return np.array([pybullet.getJointState(self.hand, self._joints[name], **self._p)[0] for name in names])
+
+    def tactile(self, rng: np.random.Generator | None = None) -> dict[str, np.ndarray]:
+        """Every pad's reading now, from the contact points on its segment's inner face."""
+        images = {}
+        for pad in hand.PADS:
+            link = self._links[pad.link]
+            contacts = pybullet.getContactPoints(self.hand, self.object, link, -1, **self._p)
+            state = pybullet.getLinkState(self.hand, link, computeForwardKinematics=True, **self._p)
+            T_world_link = se3.from_pos_quat(np.array(state[4]), np.array(state[5]))
+            points, forces = _pad_contacts(pad, T_world_link, contacts, self.tactile_params)
+            images[pad.name] = pad_image(pad.shape, points, forces, self.tactile_params, rng)
+        return images
+
+    def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """All hand–object contacts: points (K, 3), unit normals into the object (K, 3), and
+        normal forces (K,) N; for the grasp qualities."""
+        found = pybullet.getContactPoints(self.hand, self.object, **self._p)
+        if not found:
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        points = np.array([c[6] for c in found])  # on the object
+        normals = -np.array([c[7] for c in found])  # pybullet's normal points from the object to the hand
+        return points, normals, np.array([c[9] for c in found])
+
+
+def _pad_contacts(pad: hand.Pad, T_world_link: np.ndarray, contacts,
+                  pad_params: TactileParams) -> tuple[np.ndarray, np.ndarray]:
+    """The contacts on `pad`'s inner face as pad coordinates (K, 2: along the rows, across the
+    columns, m) and their pressing forces (K,), N."""
+    if not contacts:
+        return np.zeros((0, 2)), np.zeros(0)
+    on_hand = np.array([c[5] for c in contacts])
+    local = se3.transform_points(se3.inverse(T_world_link), on_hand)
+    outward = T_world_link[:3, 0]  # the segment's inner face looks along its +x
+    towards_hand = np.array([c[7] for c in contacts])  # pybullet's normal: from the object to the hand
+    pressing = np.array([c[9] for c in contacts]) * np.clip(-(towards_hand @ outward), 0.0, None)
+    length, width = pad.shape.size
+    along = local[:, 2] - pad.start
+    across = local[:, 1] + width / 2.0
+    on_face = np.abs(local[:, 0] - hand.SEGMENT_THICKNESS / 2.0) < 0.003
+    # A press just beyond the texels still deforms the pad's rim (Eq. 12's footprint).
+    reach = 1e-3 * np.sqrt(max(pad_params.alpha / pad_params.beta - 1.0, 0.0))
+    inside = on_face & (along >= -reach) & (along <= length + reach) & (across >= -reach) & (across <= width + reach)
+    return np.column_stack([along, across])[inside], pressing[inside]
