@@ -144,6 +144,14 @@ class GraspWorld:
         for _ in range(max(1, int(round(seconds * PHYSICS_HZ)))):
             pybullet.stepSimulation(**self._p)
 
+    def push_object(self, force: np.ndarray, seconds: float) -> None:
+        """Push the object at its centre of mass with a world-frame force (N) for `seconds`."""
+        for _ in range(max(1, int(round(seconds * PHYSICS_HZ)))):
+            position = pybullet.getBasePositionAndOrientation(self.object, **self._p)[0]
+            pybullet.applyExternalForce(self.object, -1, list(map(float, force)), position, pybullet.WORLD_FRAME,
+                                        **self._p)
+            pybullet.stepSimulation(**self._p)
+
     def close_fingers(self, rng: np.random.Generator | None = None) -> list[Sample]:
         """Close every finger joint at constant velocity under the torque limit until the readings
         stay still (`static_seconds`) or the fingers reach their limits; the samples from the first
