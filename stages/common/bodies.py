@@ -8,10 +8,13 @@ from stages.common.bullet import pybullet
 
 def object_shapes(client: int, parts, visual: bool = False) -> tuple[int, int]:
     """Collision and (if `visual`) visual shape ids of an object model's parts: boxes and z-axis
-    cylinders as a compound shape, a mesh as its convex hull; -1 for no visual shape."""
+    cylinders as a compound shape, a single mesh as its convex hull, in the object frame; -1 for
+    no visual shape."""
     p = dict(physicsClientId=client)
-    if parts[0].shape == "mesh":  # a user mesh: one convex hull
-        vertices = parts[0].vertices.tolist()
+    if parts[0].shape == "mesh":  # one mesh (the model has no other part): its convex hull
+        if len(parts) > 1:
+            raise ValueError("a mesh part cannot be combined with other parts in one body")
+        vertices = se3.transform_points(parts[0].T_object_part, parts[0].vertices).tolist()
         collision = pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=vertices, **p)
         shown = pybullet.createVisualShape(pybullet.GEOM_MESH, vertices=vertices,
                                            indices=parts[0].faces.ravel().tolist(), **p) if visual else -1
@@ -29,3 +32,4 @@ def object_shapes(client: int, parts, visual: bool = False) -> tuple[int, int]:
     shown = pybullet.createVisualShapeArray(**arguments, visualFramePositions=positions,
                                             visualFrameOrientations=orientations, **p) if visual else -1
     return collision, shown
+
