@@ -23,10 +23,21 @@ def check_push_recordings(run_dir: Path) -> None:
 
 
 def check_camera_recordings(run_dir: Path) -> None:
-    """As `check_push_recordings`, and every recording has the camera's calibration, images and pose."""
+    """As `check_push_recordings`, and some recording has the camera's calibration, images and
+    pose (the others, e.g. forward-model training pushes, are left out of tracking)."""
     from stages.track.episodes import CAMERA_TOPICS
 
     check_push_recordings(run_dir)
-    for path in sorted((Path(run_dir) / "episodes").glob("*.mcap")):
-        with RecordingReader(path) as reader:
-            reader.require(CAMERA_TOPICS)
+    paths = sorted((Path(run_dir) / "episodes").glob("*.mcap"))
+    filmed = [path for path in paths if has_camera(path)]
+    if not filmed:
+        with RecordingReader(paths[0]) as reader:
+            reader.require(CAMERA_TOPICS)  # names the first missing channel
+
+
+def has_camera(path: Path) -> bool:
+    """Whether a recording has the camera's channels."""
+    from stages.track.episodes import CAMERA_TOPICS
+
+    with RecordingReader(path) as reader:
+        return set(CAMERA_TOPICS) <= set(reader.channels())

@@ -31,9 +31,7 @@ class RecordingSettings:
         """Reject values no stage could use, naming the key."""
         if self.batch_size < 1:
             raise InputError("must be at least 1", source="config", field="batch_size")
-        if self.camera.fps % 15 or 240 % self.camera.fps:
-            raise InputError("must be a multiple of 15 that divides 240 (15, 30, 60, 120, 240)",
-                             source="config", field="camera.fps")
+        _check_camera_fps(self.camera.fps, "camera.fps")
 
 
 @dataclass(frozen=True)
@@ -83,6 +81,9 @@ class DemoConfig(PushRecordingConfig):
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
         if self.track_pushes < 0:
             raise InputError("must not be negative", source="config", field="track_pushes")
+        if self.track_pushes and not self.track_camera.enabled:
+            raise InputError("the tracked pushes need the camera on", source="config", field="track_camera.enabled")
+        _check_camera_fps(self.track_camera.fps, "track_camera.fps")
         _check_trackers(self.trackers)
 
 
@@ -152,6 +153,8 @@ class TrackingSettings(RecordingSettings):
     def validate(self) -> None:
         super().validate()
         _check_trackers(self.trackers)
+        if self.rerun_episodes < 0:
+            raise InputError("must not be negative", source="config", field="rerun_episodes")
         if self.lost_bound <= 0:
             raise InputError("must be positive", source="config", field="lost_bound")
         if self.train_trials < 2:
@@ -193,7 +196,17 @@ class TrackExpConfig(TrackingSettings):
 def _check_trackers(trackers: tuple[str, ...]) -> None:
     from stages.track.tracking import TRACKERS
 
+    if not trackers:
+        raise InputError(f"needs at least one tracker (known: {', '.join(TRACKERS)})", source="config",
+                         field="trackers")
     unknown = [name for name in trackers if name not in TRACKERS]
-    if unknown or not trackers:
-        raise InputError(f"unknown tracker '{unknown[0] if unknown else ''}' (known: {', '.join(TRACKERS)})",
-                         source="config", field="trackers")
+    if unknown:
+        raise InputError(f"unknown tracker '{unknown[0]}' (known: {', '.join(TRACKERS)})", source="config",
+                         field="trackers")
+
+
+def _check_camera_fps(fps: int, key: str) -> None:
+    """Camera frames fall on physics steps and recorded steps on camera frames."""
+    if fps % 15 or 240 % fps:
+        raise InputError("must be a multiple of 15 that divides 240 (15, 30, 60, 120, 240)", source="config",
+                         field=key)

@@ -2,18 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from dashboards.blueprints import FLOW_BLUEPRINTS
+from pipeline.checks import has_camera
 from pipeline.configs import DemoConfig
 from pipeline.flows.evaluation import evaluate_predictors
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.flows.tracking import track_and_summarise
 from pipeline.run import RunContext
-from stages.common.mcap_io import RecordingReader
 from stages.push.extract import extract_push
 from stages.push.simulate import DEFAULT_DATASET
-from stages.track.episodes import CAMERA_TOPICS
 
 TRACK_ID = 1_000_000  # the camera push's trial id, apart from the forward models' pushes
 
@@ -37,13 +34,9 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
                                   finger_radius=config.world.finger_radius, train_dataset=DEFAULT_DATASET,
                                   settings={"physics": {"tuning_trials": 3}, "regression": {"lwpr": {"n_epochs": 2}}},
                                   blueprint=blueprint)
-    filmed = [path for path in episodes if _has_camera(path)]
+    filmed = [path for path in episodes if has_camera(path)]
     model = outputs.get("models/demo-multi_expert.joblib")
     trackers = [name for name in config.trackers if name == "static" or model is not None]
     if filmed and trackers:
         track_and_summarise(ctx, "demo", {"demo": (filmed, model)}, trackers=trackers, seed=config.seed)
 
-
-def _has_camera(path: Path) -> bool:
-    with RecordingReader(path) as reader:
-        return set(CAMERA_TOPICS) <= set(reader.channels())

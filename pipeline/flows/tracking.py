@@ -11,6 +11,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
+from pipeline.checks import has_camera
 from pipeline.configs import TrackConfig, TrackExpConfig, TrackingSettings
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.run import RunContext
@@ -29,7 +30,8 @@ def track(ctx: RunContext, config: TrackConfig) -> None:
     → track-summary → report."""
     by_object: dict[str, list[Path]] = {}
     for path in recordings_from(ctx):
-        by_object.setdefault(_metadata_of(path, "object"), []).append(path)
+        if has_camera(path):  # a run may also hold pushes filmed by no camera
+            by_object.setdefault(_metadata_of(path, "object"), []).append(path)
     objects = sorted(by_object)
     training = simulate_parts(ctx, _training_parts(config, objects), config)
     models = _forward_models(ctx, config, objects, training)
@@ -80,6 +82,9 @@ def _forward_models(ctx: RunContext, config: TrackingSettings, objects: list[str
     if not _needs_model(config):
         return {}
     if config.model:
+        if len(objects) > 1:
+            raise InputError(f"one forward model cannot serve the run's objects {', '.join(objects)}: "
+                             "leave `model` empty to fit one per object", source="config", field="model")
         return {name: ctx.digest_files([Path(config.model)])[0] for name in objects}
     tables = ctx.run("extract", extract_push, {"camera_trials": 0}, {"episodes": training})
     inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}

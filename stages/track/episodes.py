@@ -107,6 +107,13 @@ def _episode(reader: RecordingReader, path: Path, trial: int, object_name: str, 
     if np.any(step_frames >= len(times)) or np.any(times[np.minimum(step_frames, len(times) - 1)] != true_times):
         raise InputError(f"trial {trial}: object poses are not recorded at camera frame times", source=path,
                          field="/object/pose_true")
+    spacing = np.diff(step_frames)
+    if len(step_frames) == 0 or step_frames[0] != 0 or (len(spacing) and np.any(spacing != spacing[0])):
+        raise InputError(f"trial {trial}: steps must start at the first frame and recur every few frames",
+                         source=path, field="/object/pose_true")
+    if len(observed_position) != len(true_times) or len(step_times) != len(true_times):
+        raise InputError(f"trial {trial}: {len(observed_position)} observed poses and {len(step_times)} finger "
+                         f"poses for {len(true_times)} true ones", source=path, field="/object/pose")
     finger_at_frames = np.column_stack([np.interp(times, step_times, finger[:, i]) for i in range(3)])
     return CameraEpisode(path, trial, object_name, camera, times, finger_at_frames, step_frames,
                          se3.from_pos_quat(true_position, true_quat), se3.from_pos_quat(observed_position, observed_quat))

@@ -60,20 +60,21 @@ class LearnedMotion:
     def motion(self, T_world_object: np.ndarray, frame: int, n: int, rng: np.random.Generator) -> np.ndarray:
         """Body-frame motion from frame `frame` − 1 to `frame`: (4, 4), or (n, 4, 4) when sampling.
 
-        A step is predicted at its first frame, from the estimate then, and its shares serve the
-        frames within it: one prediction per step of the model, not per camera frame."""
+        The most likely motion is predicted at a step's first frame, from the estimate then, and
+        its share serves every frame of the step (one optimisation per step of the model). Draws
+        are made afresh at every frame, since resampling reorders the particles in between."""
         start = frame - 1
-        if start % self.frames_per_step == 0 or self._share is None or self._share.shape[:-2] != (
-                (n,) if self.sampling else ()):
-            end = min(start + self.frames_per_step, len(self.finger) - 1)
-            if end <= start:
+        first = start - start % self.frames_per_step
+        if self.sampling or start == first or self._share is None:
+            end = min(first + self.frames_per_step, len(self.finger) - 1)
+            if end <= first:
                 return np.eye(4)
-            finger, finger_next = self.finger[start], self.finger[end]
+            finger, finger_next = self.finger[first], self.finger[end]
             if self.sampling:
                 after = self.predictor.sample_step(self.model, T_world_object, finger, finger_next, self.yaw, n, rng)
             else:
                 after = self.predictor.predict_step(self.model, T_world_object, finger, finger_next, self.yaw)
-            self._share = se3.power(se3.relative(T_world_object, after), 1.0 / (end - start))
+            self._share = se3.power(se3.relative(T_world_object, after), 1.0 / (end - first))
         return self._share
 
 

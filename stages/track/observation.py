@@ -3,20 +3,21 @@
 For every particle at once, the object's edge and surface samples (`appearance`) are projected
 through the calibrated pinhole camera, and two cues are scored, each in [0, 1]:
 
-* **edges** (Eq. 12): at each visible edge sample, how strong the image gradient is across the
-  projected edge, i.e. along the model's own gradient direction. The image gradient comes from
-  OpenCV's Sobel filter; its structure tensor is blurred by the observation noise (σ_v of Eq. 10,
-  4 px at zero confidence), which spreads each image edge over the pixels where a model edge
-  may still count as on it, and makes the measure blind to the sign of the contrast. The strength
-  is divided by the frame's strong-edge level (a high percentile of gradient magnitude), so a
-  well-matched sample scores near 1 in any lighting.
+* **edges** (Eq. 12): at each visible edge sample, how much of the image's gradient energy there
+  lies across the projected edge, i.e. along the model's own gradient direction: nᵀJn / (tr J +
+  floor²) with J the structure tensor of OpenCV's Sobel gradients. J is blurred by the observation
+  noise (σ_v of Eq. 10, 4 px at zero confidence), which spreads each image edge over the pixels
+  where a model edge may still count as on it, and makes the measure blind to the sign of the
+  contrast; the floor (a twentieth of the window's strong-edge level) makes weak texture count as
+  no edge.
 * **hue** (Eq. 13): at each visible surface sample whose hue the tracker has learned, one minus
   the hue difference to the image's pixel, over a tolerance; pixels too grey for hue to mean
-  anything score 0.
+  anything score 0. `edge+hue` averages the two, or takes the edges alone for a pose that shows
+  no learned sample.
 
 The paper writes both as mean absolute differences; here they are the matching agreements
 (1 − normalised difference), so that a particle's weight grows with the match and the
-confidence c = mean(w_i) of Eq. (10) lies in [0, 1].
+confidence c of Eq. (10) lies in [0, 1].
 
 Projection is by hand (`project`) because OpenCV's `projectPoints` takes one pose per call and
 the recordings carry no lens distortion; a test checks the two agree.
@@ -171,19 +172,21 @@ def edge_scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, 
     return _mean_where(agreement, shown)
 
 
-def hue_scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_world_object: np.ndarray) -> np.ndarray:
-    """(P,) mean hue agreement of each pose's visible, learned surface samples, in [0, 1]."""
+def hue_scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_world_object: np.ndarray,
+               unseen: float = 0.0) -> np.ndarray:
+    """(P,) mean hue agreement of each pose's visible, learned surface samples, in [0, 1];
+    `unseen` for a pose that shows none of them."""
     T = np.asarray(T_world_object)
     known = ~np.isnan(appearance.surface_hue)
     if not known.any():
-        return np.zeros(len(T))
+        return np.full(len(T), unseen)
     points, hue = appearance.surface_points[known], appearance.surface_hue[known]
     shown = _facing(camera, T, points, appearance.surface_normals[known])
     uv, depth = project(camera, T, points)
     index, inside = _lookup(cues, uv, depth)
     difference = np.abs((cues.hue.reshape(-1)[index] - hue + 180.0) % 360.0 - 180.0)
     agreement = np.maximum(1.0 - difference / HUE_TOLERANCE_DEG, 0.0) * (inside & cues.colourful.reshape(-1)[index])
-    return _mean_where(agreement, shown)
+    return _mean_where(agreement, shown, empty=unseen)
 
 
 def scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_world_object: np.ndarray,
@@ -195,8 +198,10 @@ def scores(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_wor
         return edge_scores(appearance, camera, cues, T_world_object)
     if cue == "hue":
         return hue_scores(appearance, camera, cues, T_world_object)
-    return 0.5 * (edge_scores(appearance, camera, cues, T_world_object)
-                  + hue_scores(appearance, camera, cues, T_world_object))
+    edge = edge_scores(appearance, camera, cues, T_world_object)
+    hue = hue_scores(appearance, camera, cues, T_world_object, unseen=np.nan)
+    # Where a pose shows no sample of known hue (faces not seen yet), the edges judge alone.
+    return np.where(np.isnan(hue), edge, 0.5 * (edge + np.nan_to_num(hue)))
 
 
 def learn_hue(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_world_object: np.ndarray) -> Appearance:
@@ -211,7 +216,7 @@ def learn_hue(appearance: Appearance, camera: PinholeCamera, cues: ImageCues, T_
     return appearance.with_hue(np.where(seen, cues.hue.reshape(-1)[index], appearance.surface_hue))
 
 
-def _mean_where(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Row means of `values` over `mask`; 0 for a row with nothing shown."""
+def _mean_where(values: np.ndarray, mask: np.ndarray, empty: float = 0.0) -> np.ndarray:
+    """Row means of `values` over `mask`; `empty` for a row with nothing shown."""
     counts = mask.sum(axis=-1)
-    return np.where(counts > 0, (values * mask).sum(axis=-1) / np.maximum(counts, 1), 0.0)
+    return np.where(counts > 0, (values * mask).sum(axis=-1) / np.maximum(counts, 1), empty)

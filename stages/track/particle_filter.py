@@ -130,6 +130,7 @@ class ParticleFilter:
         visual = False
         for _ in range(params.iterations):
             quiet = self.confidence <= params.confidence_threshold  # Eq. (11): the motion model alone
+            unperturbed = self.particles
             if not quiet:
                 self.particles = self.particles @ self._noise()
             match = self._weigh(self._cues(image), self.particles)
@@ -137,6 +138,11 @@ class ParticleFilter:
             weights /= weights.sum()
             self.confidence = float(weights @ match)
             if quiet or self.confidence <= params.confidence_threshold:
+                if quiet:  # the cloud as the motion model moved it, its best hypothesis first
+                    order = np.argsort(-match, kind="stable")
+                    self.particles, self.match = self.particles[order], match[order]
+                else:  # lost in this frame: no noise after all (Eq. 11)
+                    self.particles = unperturbed
                 break
             self.pose = _mean_pose(self.particles, weights)
             chosen = self._resample(weights)

@@ -7,7 +7,7 @@ tables `track_poses`, `track_results` (per episode) and `track_summary` (per sce
 tracker, the tracker paper's comparisons), and the figures.
 
 A frame counts as lost when E_t, the mean displacement of the object's surface points from the
-truth (Eq. 14), exceeds `lost_bound` (default 2 cm: a fifth of the box's length, where the drawn
+truth (Eq. 14), exceeds `lost_bound` (default 2 cm: a tenth of the box's length, where the drawn
 wireframe visibly leaves the object).
 """
 
@@ -28,6 +28,7 @@ from stages.common.figures import save_figure
 from stages.common.parquet_io import read_table, write_table
 from stages.common.rerun_log import Recording
 from stages.push.objects import load_object
+from stages.push.predictor import PushPredictor
 from stages.track.appearance import appearance_of
 from stages.track.episodes import camera_episodes
 from stages.track.particle_filter import FilterParams
@@ -58,6 +59,10 @@ def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: st
                          field="trackers")
     params = FilterParams(**(filter_params or {}))
     predictor = _predictor(inputs.get("predictor", []))
+    if "learned_sampling" in trackers and predictor is not None and not hasattr(predictor, "sample_step"):
+        raise InputError(f"learned_sampling draws from an expert predictor's density; "
+                         f"{type(predictor).__name__} has none (drop it from trackers, or use a "
+                         "multi_expert or single_expert model)", source=inputs["predictor"][0], field="trackers")
     episodes = [episode for path in sorted(inputs["episodes"]) for episode in camera_episodes(path)]
     if not episodes:
         raise InputError("no camera episodes to track", source="episodes")
@@ -184,9 +189,12 @@ def _predictor(paths: list[Path]):
         return None
     path = Path(paths[0])
     try:
-        return joblib.load(path)
-    except (OSError, EOFError, ValueError, ImportError) as error:
-        raise InputError(f"cannot load the forward model ({error})", source=path) from None
+        predictor = joblib.load(path)
+    except Exception as error:  # joblib raises whatever unpickling a foreign file raises
+        raise InputError(f"cannot load the forward model ({type(error).__name__}: {error})", source=path) from None
+    if not isinstance(predictor, PushPredictor):
+        raise InputError(f"not a push forward model but a {type(predictor).__name__}", source=path)
+    return predictor
 
 
 def _finish(figure, axis, title: str, path: Path) -> None:
