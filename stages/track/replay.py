@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from schemas.errors import InputError
+from schemas.tables import pose_columns
 from stages.common import se3
 from stages.common.figures import save_figure
 from stages.common.parquet_io import read_table, write_table
@@ -174,10 +175,7 @@ def _pose_rows(episode, scenario: str, tracker: str, track, errors: np.ndarray) 
     frame_error[episode.step_frames] = errors
     rows = pd.DataFrame({"scenario": scenario, "episode": episode.trial, "frame": np.arange(len(track.poses)),
                          "time": (episode.frame_times_ns - episode.frame_times_ns[0]) / 1e9, "tracker": tracker})
-    for i, axis in enumerate("xyz"):
-        rows[f"pose_{axis}"] = position[:, i]
-    for i, part in enumerate(("qx", "qy", "qz", "qw")):
-        rows[f"pose_{part}"] = quat[:, i]
+    rows[pose_columns("pose")] = np.column_stack([position, quat])
     rows["confidence"] = track.confidence
     rows["visual"] = track.visual
     rows["error"] = frame_error
