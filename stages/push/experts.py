@@ -178,7 +178,8 @@ class ExpertPredictor(PushPredictor):
         outcomes = [global_.outcomes]
         for frame, c in attached:  # (frames, k, 6) neighbour motions in each frame, back in B
             in_frames = se3.from_euler6(c.outcomes.reshape(len(frame), -1, 6))
-            outcomes.extend(se3.to_euler6(frame[:, None] @ in_frames @ se3.inverse(frame)[:, None]))
+            back_in_B = frame[:, None] @ in_frames @ se3.inverse(frame)[:, None]
+            outcomes.extend(se3.to_euler6(back_in_B, assume_valid=True))
         guesses = [experts["global"].mode(global_)] + [outcome[0] for outcome in outcomes[1:]]
         return _Step(global_, log_product, outcomes, guesses)
 
