@@ -16,7 +16,7 @@ from scipy.spatial import ConvexHull
 
 from schemas.errors import InputError
 from stages.common import se3
-from stages.push.objects import ObjectModel, Part, _centred
+from stages.push.objects import ObjectModel, Part, _centred, load_object
 
 SCALES = (0.75, 1.0, 1.25)
 
@@ -88,7 +88,8 @@ def _parts(name: str) -> tuple[list[Part], float, tuple[float, float, float]]:
         return [_cylinder(0.05, 0.14, 0.0), _cylinder(0.01, 0.015, 0.14),
                 Part("box", (0.008, 0.008, 0.03), _at(x=0.06, z=0.1, pitch=math.radians(40))),
                 _box(0.006, 0.012, 0.045, x=-0.068, z=0.075)], 0.5, (0.3, 0.3, 0.3)
-    raise InputError(f"unknown grasp object (known: {', '.join(GRASP_OBJECTS)})", source="config", field="objects")
+    raise InputError(f"unknown grasp object (known: {', '.join(GRASP_OBJECTS)}; or an .obj or .urdf file)",
+                     source="config", field="objects")
 
 
 GRASP_OBJECTS = ("box", "cylinder", "sphere", "bottle", "hamburger_sauce", "cone", "shampoo", "pitcher",
@@ -99,7 +100,14 @@ def grasp_object(name: str, scale: float = 1.0, mass: float | None = None) -> Ob
     """Object `name` scaled by `scale` (mass by its cube unless given), centred on its bounding box."""
     if scale <= 0:
         raise InputError("must be positive", source="config", field="scales")
-    parts, nominal_mass, color = _parts(name)
+    if name in GRASP_OBJECTS:
+        parts, nominal_mass, color = _parts(name)
+    else:  # a user's mesh: an .obj or .urdf file
+        try:
+            user = load_object(name)
+        except InputError as error:
+            raise InputError(f"cannot load it as a grasp object: {error}", source="config", field="objects") from None
+        parts, nominal_mass, color = user.parts, user.mass, user.color
     scaled = [_scaled(part, scale) for part in parts]
     label = name if scale == 1.0 else f"{name}@{scale:g}"
     return _centred(ObjectModel(label, tuple(scaled), nominal_mass * scale**3 if mass is None else mass, color))

@@ -25,6 +25,14 @@ from schemas.errors import InputError
 from stages.common import se3
 
 STRATEGIES = ("spherical", "side", "top", "box")
+# The paper's strategies per object (lines 886–898): the bottles as the cylinder, the rest spherical.
+PAPER_STRATEGIES = {"sphere": ("spherical",), "cylinder": ("top", "side"), "box": ("box",),
+                    "bottle": ("top", "side"), "hamburger_sauce": ("top", "side")}
+
+
+def paper_strategies(object: str) -> tuple[str, ...]:
+    """The strategies the papers used for `object` (spherical for objects they did not name)."""
+    return PAPER_STRATEGIES.get(object, ("spherical",))
 PRESHAPES = {"parallel": 0.0, "ball": math.radians(60.0), "opposed": math.radians(90.0)}
 PROXIMAL_RANGE = (math.radians(-90.0), math.radians(-70.0))
 DISTAL_RANGE = (math.radians(-10.0), math.radians(10.0))
@@ -84,7 +92,7 @@ def plan_grasp(strategy: str, T_world_object: np.ndarray, half_extents: np.ndarr
         approach = np.array([math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth),
                              -math.sin(elevation)])
         # Thumb and fingers close horizontally, around an upright object.
-        return GraspPlan(strategy, approach, math.pi / 2, "parallel", PRESHAPES["parallel"], proximal, distal)
+        return GraspPlan(strategy, approach, 0.0, "parallel", PRESHAPES["parallel"], proximal, distal)
     if strategy == "top":
         return GraspPlan(strategy, np.array([0.0, 0.0, -1.0]), rng.uniform(-math.pi, math.pi), "ball",
                          PRESHAPES["ball"], proximal, distal)

@@ -35,17 +35,21 @@ class GraspWorldParams:
     sample_hz: int = 30  # tactile and joint samples per second while closing
     static_seconds: float = 0.3  # closed when the readings stay this long ...
     static_tolerance: float = 30.0  # ... within this many counts of each texel
+    static_joint_tolerance: float = 0.003  # ... and of each joint, rad per sample
     max_close_seconds: float = 3.0
     solver_iterations: int = 100
 
 
 @dataclass(frozen=True)
 class Sample:
-    """One reading while closing: the six pads' images and the seven joint angles."""
+    """One reading while closing: the six pads' images, the seven joint angles, and where the hand
+    and the object are."""
 
     t: float  # s since closing began
     tactile: dict[str, np.ndarray]  # pad name -> (rows, cols) uint16
     joints: np.ndarray  # (7,) rad, in hand.JOINTS order
+    T_world_hand: np.ndarray  # 4x4, the palm
+    T_world_object: np.ndarray  # 4x4
 
 
 class GraspWorld:
@@ -74,7 +78,7 @@ class GraspWorld:
         collision, _ = object_shapes(self.client, model.parts)
         self.object = pybullet.createMultiBody(model.mass * mass_scale, collision, -1,
                                                baseInertialFramePosition=list(com_offset), **self._p)
-        pybullet.changeDynamics(self.object, -1, lateralFriction=1.0, spinningFriction=0.002, **self._p)
+        pybullet.changeDynamics(self.object, -1, lateralFriction=1.0, spinningFriction=0.002, frictionAnchor=1, **self._p)
         inertial = pybullet.getDynamicsInfo(self.object, -1, **self._p)
         self._T_object_inertial = se3.from_pos_quat(np.array(inertial[3]), np.array(inertial[4]))
         self.hand = pybullet.loadURDF(str(hand.URDF_PATH), basePosition=[0, 0, 1], **self._p)
@@ -83,7 +87,7 @@ class GraspWorld:
         self._links = {pybullet.getJointInfo(self.hand, j, **self._p)[12].decode(): j
                        for j in range(pybullet.getNumJoints(self.hand, **self._p))}
         for link in range(-1, pybullet.getNumJoints(self.hand, **self._p)):
-            pybullet.changeDynamics(self.hand, link, lateralFriction=params.finger_friction, **self._p)
+            pybullet.changeDynamics(self.hand, link, lateralFriction=params.finger_friction, frictionAnchor=1, **self._p)
         self._wrist = pybullet.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
                                                 [0, 0, 1], **self._p)
         self._rotation = 0.0
@@ -109,6 +113,15 @@ class GraspWorld:
         """The object frame's pose in the world, 4x4."""
         position, quat = pybullet.getBasePositionAndOrientation(self.object, **self._p)
         return se3.from_pos_quat(np.array(position), np.array(quat)) @ se3.inverse(self._T_object_inertial)
+
+    def centre_of_mass(self) -> np.ndarray:
+        """(3,) the object's true centre of mass in the world, m."""
+        return np.array(pybullet.getBasePositionAndOrientation(self.object, **self._p)[0])
+
+    def hand_touches(self, what: str, margin: float = 0.0) -> bool:
+        """Whether any part of the hand is within `margin` (m) of the object or the table."""
+        body = {"object": self.object, "table": self.table}[what]
+        return bool(pybullet.getClosestPoints(self.hand, body, margin, **self._p))
 
     def place_hand(self, T_world_hand: np.ndarray) -> None:
         """Put the palm at a pose at once (no motion through the scene) and hold it there."""
@@ -153,8 +166,8 @@ class GraspWorld:
             pybullet.stepSimulation(**self._p)
 
     def close_fingers(self, rng: np.random.Generator | None = None) -> list[Sample]:
-        """Close every finger joint at constant velocity under the torque limit until the readings
-        stay still (`static_seconds`) or the fingers reach their limits; the samples from the first
+        """Close every finger joint at constant velocity under the torque limit until pads and
+        joints stay still (`static_seconds`) or the fingers reach their limits; the samples from the first
         contact on (the papers' grasp sequence). The fingers keep pressing afterwards."""
         params = self.params
         for finger in hand.FINGERS:
@@ -167,11 +180,11 @@ class GraspWorld:
         still = 0.0
         for tick in range(int(params.max_close_seconds * params.sample_hz)):
             self.step(period)
-            sample = Sample((tick + 1) * period, self.tactile(rng), self.joint_angles())
+            sample = Sample((tick + 1) * period, self.tactile(rng), self.joint_angles(), self.hand_pose(),
+                            self.object_pose())
             touching = any(image.max() > 4 * self.tactile_params.noise for image in sample.tactile.values())
             if samples or touching:
-                if samples and all(np.abs(sample.tactile[name].astype(float) - samples[-1].tactile[name]).max()
-                                   <= params.static_tolerance for name in sample.tactile):
+                if samples and self._unchanged(samples[-1], sample):
                     still += period
                 else:
                     still = 0.0
@@ -179,6 +192,13 @@ class GraspWorld:
             if still >= params.static_seconds or self._fully_closed():
                 break
         return samples
+
+    def _unchanged(self, before: Sample, after: Sample) -> bool:
+        """No texel and no joint moved between two samples (by more than the tolerances)."""
+        params = self.params
+        return bool(np.abs(after.joints - before.joints).max() <= params.static_joint_tolerance and all(
+            np.abs(after.tactile[name].astype(float) - before.tactile[name]).max() <= params.static_tolerance
+            for name in after.tactile))
 
     def _fully_closed(self) -> bool:
         upper = hand.JOINT_LIMITS["proximal"][1] - 0.02

@@ -1,0 +1,109 @@
+"""One simulated grasp as the papers' data were made: plan, approach, close, test.
+
+The plan is made for the object's nominal pose, but the object stands offset from it, as a
+robot's pose estimate is off. The preshaped hand moves along the planned approach line towards
+the nominal centre of mass until it first touches something (a guarded move), backs off by a
+random standoff, and the fingers close; what the pads and joints read from the first contact to
+the static state is the grasp's sequence. The physical test then gives its level, and the
+contacts at the static state its analytic qualities.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stages.common import se3
+from stages.grasp.physical_test import GraspOutcome, ShakeParams, physical_test
+from stages.grasp.quality import grasp_qualities
+from stages.grasp.strategies import GraspPlan, offset_pose, plan_grasp
+from stages.grasp.world import GraspWorld, Sample
+
+APPROACH_STEP = 0.004  # m per step of the guarded move
+APPROACH_CLEARANCE = 0.2  # m: the guarded move starts this far beyond the object's bounding sphere
+
+
+@dataclass(frozen=True)
+class GraspSetup:
+    """How the hand is placed and how far the object stands from its nominal pose."""
+
+    standoff: tuple[float, float] = (0.0, 0.03)  # m backed off after the first touch, drawn uniformly
+    position_sd: float = 0.02  # m: the object's offset from its nominal pose on the table
+    yaw_sd_deg: float = 5.0
+    settle_seconds: float = 0.3
+
+
+@dataclass(frozen=True)
+class GraspEpisode:
+    """A grasp that touched the object: its plan, the sequence, the poses at the static state and
+    its labels."""
+
+    plan: GraspPlan
+    standoff: float  # m
+    T_world_nominal: np.ndarray  # where the plan thought the object was
+    T_world_object: np.ndarray  # at the static state
+    T_world_hand: np.ndarray  # at the static state
+    samples: list[Sample]
+    outcome: GraspOutcome
+    qualities: dict[str, float]
+
+    @property
+    def T_object_hand(self) -> np.ndarray:
+        """The gripper's pose in the object's frame at the static state."""
+        return se3.relative(self.T_world_object, self.T_world_hand)
+
+
+def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup: GraspSetup = GraspSetup(),
+              shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
+    """One grasp of the world's object by `strategy`, with a fresh draw of plan, standoff and
+    object offset.
+
+    Returns None when the plan cannot be carried out (the hand would start inside the table) or
+    the closing fingers never touch the object: the papers record neither.
+    """
+    model = world.model
+    T_nominal = se3.from_euler6([0.0, 0.0, 0.0, 0.0, 0.0, model.rest_height()])
+    plan = plan_grasp(strategy, T_nominal, model.half_extents(), rng)
+    standoff = float(rng.uniform(*setup.standoff))
+    world.place_object(offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg))
+    world.step(setup.settle_seconds)
+    world.preshape(plan.rotation, plan.proximal, plan.distal)
+    T_world_hand = guarded_approach(world, plan, T_nominal[:3, 3], standoff)
+    if T_world_hand is None:
+        return None
+    world.place_hand(T_world_hand)
+    world.step(0.1)
+    samples = world.close_fingers(rng)
+    if not samples:
+        return None
+    points, normals, _ = world.contacts()
+    qualities = grasp_qualities(points, normals, world.centre_of_mass(), world.params.finger_friction)
+    T_object, T_hand = world.object_pose(), world.hand_pose()
+    outcome = physical_test(world, shake)
+    return GraspEpisode(plan, standoff, T_nominal, T_object, T_hand, samples, outcome, qualities)
+
+
+def guarded_approach(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standoff: float) -> np.ndarray | None:
+    """The palm's pose after moving along the approach line towards `centre` until the hand first
+    touches the object or the table, backed off by one step and `standoff`; None if the hand
+    touches something where the move starts."""
+    T = np.eye(4)
+    T[:3, :3] = plan.hand_orientation()
+    approach = T[:3, 2]
+
+    def at(distance: float) -> np.ndarray:
+        pose = T.copy()
+        pose[:3, 3] = centre - distance * approach
+        return pose
+
+    distance = float(np.linalg.norm(world.model.half_extents())) + APPROACH_CLEARANCE
+    world.place_hand(at(distance))
+    if world.hand_touches("object") or world.hand_touches("table"):
+        return None
+    while distance > 0.0:
+        world.place_hand(at(distance - APPROACH_STEP))
+        if world.hand_touches("object") or world.hand_touches("table"):
+            break
+        distance -= APPROACH_STEP
+    return at(distance + standoff)
