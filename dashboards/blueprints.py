@@ -20,6 +20,9 @@ FLOW_BLUEPRINTS: dict[str, dict[str, str]] = {
     # Per episode under world/trial_N: the camera with its frames and every tracker's projected
     # wireframe; confidences under metrics. The image view follows the recording's first episode.
     "track": dict(spatial_origin="world", series_origin="metrics"),
+    # The shown grasps side by side under world/GRASP: object and hand over the grasp's samples;
+    # beside it, each grasp's six pads as one image under tactile/GRASP, in the same order.
+    "grasp-sim": dict(spatial_origin="world", series_origin="metrics", image_origin="tactile"),
 }
 """Keyword arguments of ``spatial_and_series_blueprint`` for each flow name."""
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from schemas.channels import PUSH_REQUIRED_TOPICS
+from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS
 from schemas.errors import InputError
 from stages.common.mcap_io import RecordingReader
 
@@ -14,12 +14,21 @@ def check_push_recordings(run_dir: Path) -> None:
 
     Reads only the files' summaries, never their messages.
     """
-    found = sorted((Path(run_dir) / "episodes").glob("*.mcap"))
+    _check_recordings(run_dir, "*.mcap", PUSH_REQUIRED_TOPICS)
+
+
+def check_grasp_recordings(run_dir: Path) -> None:
+    """Every `episodes/grasps-*.mcap` of `run_dir` opens and has the grasp channels."""
+    _check_recordings(run_dir, "grasps-*.mcap", GRASP_TOPICS)
+
+
+def _check_recordings(run_dir: Path, pattern: str, topics: frozenset[str]) -> None:
+    found = sorted((Path(run_dir) / "episodes").glob(pattern))
     if not found:
-        raise InputError("no recordings (episodes/*.mcap) to re-process", source=run_dir, field="episodes")
+        raise InputError(f"no recordings (episodes/{pattern}) to re-process", source=run_dir, field="episodes")
     for path in found:
         with RecordingReader(path) as reader:
-            reader.require(PUSH_REQUIRED_TOPICS)
+            reader.require(topics)
 
 
 def check_camera_recordings(run_dir: Path) -> None:

@@ -69,11 +69,19 @@ def _parse_override(item: str) -> tuple[str, Any]:
     key, sep, text = item.partition("=")
     if not sep or not key.strip():
         raise InputError(f"expected key=value, got '{item}'", source="--set")
+    return key.strip(), _parse_value(text)
+
+
+def _parse_value(text: str) -> Any:
+    """A TOML value; or a bare word such as `polyflap`; or a list of them such as `[cylinder,box]`."""
     try:
-        value = tomllib.loads(f"v = {text}")["v"]
+        return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
-        value = text  # a bare word such as `object=polyflap`
-    return key.strip(), value
+        stripped = text.strip()
+        if stripped.startswith("[") and stripped.endswith("]"):
+            inner = stripped[1:-1].strip()
+            return [_parse_value(word.strip()) for word in inner.split(",")] if inner else []
+        return text
 
 
 def _set_dotted(values: dict, parts: list[str], value: Any, config_class: type) -> None:

@@ -9,6 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.errors import InputError
+from stages.grasp.episode import GraspSetup
+from stages.grasp.objects import grasp_object
+from stages.grasp.physical_test import ShakeParams
+from stages.grasp.strategies import STRATEGIES, paper_strategies
+from stages.grasp.tactile import TactileParams
+from stages.grasp.world import GraspWorldParams
 from stages.push.camera import CameraParams
 from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
@@ -210,3 +216,53 @@ def _check_camera_fps(fps: int, key: str) -> None:
     if fps % 15 or 240 % fps:
         raise InputError("must be a multiple of 15 that divides 240 (15, 30, 60, 120, 240)", source="config",
                          field=key)
+
+
+@dataclass(frozen=True)
+class GraspSimConfig:
+    """`grasp-sim`: balanced stable and unstable grasps of each object under each strategy.
+
+    `per_class` stable and as many unstable grasps are recorded per object and strategy, drawn
+    over `scales`; `strategies` empty means the papers' strategies for each object (the
+    cylinder and the bottles from the top and the side, the box by the box strategy, the rest
+    spherical). Each object's and strategy's grasps are split into `shards` stages that fan out
+    over the runner; `max_attempts` bounds the tries per object and strategy when one class is rare.
+    """
+
+    seed: int = 0
+    objects: tuple[str, ...] = ("hamburger_sauce", "bottle", "cylinder", "box", "sphere")
+    strategies: tuple[str, ...] = ()
+    scales: tuple[float, ...] = (0.75, 1.0, 1.25)
+    per_class: int = 50
+    shards: int = 2
+    max_attempts: int = 1000
+    rerun_grasps: int = 2  # stable and as many unstable grasps shown per object and strategy
+    world: GraspWorldParams = field(default_factory=GraspWorldParams)
+    tactile: TactileParams = field(default_factory=TactileParams)
+    shake: ShakeParams = field(default_factory=ShakeParams)
+    setup: GraspSetup = field(default_factory=GraspSetup)
+
+    def strategies_of(self, object: str) -> tuple[str, ...]:
+        """The strategies `object` is grasped by in this run."""
+        return self.strategies or paper_strategies(object)
+
+    def validate(self) -> None:
+        """Reject values no stage could use, naming the key; load every object once."""
+        if not self.objects:
+            raise InputError("needs at least one object", source="config", field="objects")
+        for name in self.objects:
+            grasp_object(name)
+        unknown = [name for name in self.strategies if name not in STRATEGIES]
+        if unknown:
+            raise InputError(f"unknown grasp strategy '{unknown[0]}' (known: {', '.join(STRATEGIES)})",
+                             source="config", field="strategies")
+        if not self.scales or min(self.scales) <= 0:
+            raise InputError("needs positive scales", source="config", field="scales")
+        for key in ("per_class", "shards"):
+            if getattr(self, key) < 1:
+                raise InputError("must be at least 1", source="config", field=key)
+        if self.max_attempts < 2 * self.per_class:
+            raise InputError(f"must be at least 2 × per_class = {2 * self.per_class}", source="config",
+                             field="max_attempts")
+        if self.rerun_grasps < 0:
+            raise InputError("must not be negative", source="config", field="rerun_grasps")

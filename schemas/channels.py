@@ -1,4 +1,4 @@
-"""The MCAP channel contract of a push recording: which topics exist and what each one carries.
+"""The MCAP channel contract of our recordings (pushes and grasps): which topics exist and what each carries.
 
 Writers and readers of recordings both check against :data:`CHANNELS`, so a recording that opens
 without error has the schemas every stage expects. Foxglove messages are protobuf; our own messages
@@ -45,14 +45,22 @@ CHANNELS: MappingProxyType[str, ChannelSpec] = MappingProxyType(
         "/camera/image": ChannelSpec("foxglove.CompressedImage", PROTOBUF),
         "/camera/calibration": ChannelSpec("foxglove.CameraCalibration", PROTOBUF),
         "/tf": ChannelSpec("foxglove.FrameTransform", PROTOBUF),
+        "/grasp/tactile": ChannelSpec("dexter.TactileFrame", JSON),
+        "/grasp/joints": ChannelSpec("dexter.JointState", JSON),
+        "/grasp/hand_pose": ChannelSpec("foxglove.PoseInFrame", PROTOBUF),  # the wrist (palm frame)
+        "/grasp/object_pose": ChannelSpec("foxglove.PoseInFrame", PROTOBUF),
+        "/grasp/result": ChannelSpec("dexter.GraspResult", JSON),
     }
 )
-"""Topic -> what it carries, for every topic a push recording may have."""
+"""Topic -> what it carries, for every topic a push or grasp recording may have."""
+
+GRASP_TOPICS = frozenset(topic for topic in CHANNELS if topic.startswith("/grasp/"))
+"""Topics every grasp recording has (and only those)."""
 
 PUSH_OPTIONAL_TOPICS = frozenset({"/camera/image", "/camera/calibration", "/tf"})
 """Topics a push recording may lack: the camera and the transform tree."""
 
-PUSH_REQUIRED_TOPICS = frozenset(CHANNELS) - PUSH_OPTIONAL_TOPICS
+PUSH_REQUIRED_TOPICS = frozenset(CHANNELS) - PUSH_OPTIONAL_TOPICS - GRASP_TOPICS
 """Topics every push recording has."""
 
 
@@ -70,7 +78,7 @@ def channel_spec(topic: str, source: object | None = None) -> ChannelSpec:
         return CHANNELS[topic]
     except KeyError:
         known = ", ".join(sorted(CHANNELS))
-        raise InputError(f"not a topic of a push recording; known: {known}", source=source, field=topic) from None
+        raise InputError(f"not a topic of our recordings; known: {known}", source=source, field=topic) from None
 
 
 def message_schema(name: str) -> dict:

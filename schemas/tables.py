@@ -2,7 +2,7 @@
 
 Every field carries metadata ``{"unit": ..., "description": ...}``. Units are SI-like strings: ``"m"``,
 ``"rad"``, ``"s"``, ``"deg"``, ``"Hz"``, ``"1"`` for dimensionless quantities and ``""`` for keys and labels.
-Poses are in the world frame, as a position ``x, y, z`` and a unit quaternion ``qx, qy, qz, qw``
+Poses are in the world frame unless their description names another, as a position ``x, y, z`` and a unit quaternion ``qx, qy, qz, qw``
 (scalar last, the convention of scipy and of the foxglove schemas).
 
 A new table is one call to :func:`table`; it is then known to :data:`TABLES` and :func:`table_schema`.
@@ -46,23 +46,24 @@ def pose_columns(prefix: str) -> list[str]:
     return [f"{prefix}_{suffix}" for suffix in POSITION_SUFFIXES + QUATERNION_SUFFIXES]
 
 
-def pose_fields(prefix: str, description: str) -> list[pa.Field]:
-    """Declares a world-frame pose as seven float64 columns, so every pose is spelled the same way.
+def pose_fields(prefix: str, description: str, frame: str = "world") -> list[pa.Field]:
+    """Declares a pose as seven float64 columns, so every pose is spelled the same way.
 
     Args:
         prefix: the pose's name, e.g. ``"finger"``; columns are ``prefix_x`` ... ``prefix_qw``.
         description: what the pose is, e.g. ``"fingertip pose"``.
+        frame: the frame the pose is in.
 
     Returns:
         The position fields (unit "m") then the quaternion fields (xyzw, unit "1").
     """
     names = pose_columns(prefix)
     positions = [
-        field(name, pa.float64(), "m", f"{description}: {axis} position in the world frame")
+        field(name, pa.float64(), "m", f"{description}: {axis} position in the {frame} frame")
         for name, axis in zip(names[:3], POSITION_SUFFIXES, strict=True)
     ]
     quaternion = [
-        field(name, pa.float64(), "1", f"{description}: quaternion {part} (xyzw) in the world frame")
+        field(name, pa.float64(), "1", f"{description}: quaternion {part} (xyzw) in the {frame} frame")
         for name, part in zip(names[3:], QUATERNION_SUFFIXES, strict=True)
     ]
     return positions + quaternion
@@ -253,4 +254,74 @@ TRACK_SUMMARY = table(
      field("E_mean_kept", pa.float64(), "m", "E_mean over the episodes the static tracker never lost (the "
            "paper's selection for its accuracy comparison); null when it lost all or did not run"),
      field("episodes_kept", pa.int32(), "1", "episodes the static tracker never lost")],
+)
+
+_PADS = ("finger1_proximal", "finger1_distal", "finger2_proximal", "finger2_distal", "finger3_proximal",
+         "finger3_distal")
+_MOMENTS = ("m00", "m10", "m01", "m20", "m11", "m02")
+_JOINTS = ("rotation", "finger1_proximal", "finger1_distal", "finger2_proximal", "finger2_distal",
+           "finger3_proximal", "finger3_distal")
+
+GRASP_SEQUENCES = table(
+    "grasp_sequences",
+    "One row per sample of a grasp, from the first contact to the static state: the pads' image moments "
+    "(Eq. 5) and the joints.",
+    [
+        field("grasp", pa.string(), "", "grasp id, key into the grasps table"),
+        field("sample", pa.int32(), "", "sample index within the grasp, from 0"),
+        field("t", pa.float64(), "s", "time since the first contact"),
+        *[field(f"{pad}_{moment}", pa.float64(), "1",
+                f"moment {moment} of the {pad.replace('_', ' ')} pad's image (texel indices, 12-bit counts)")
+          for pad in _PADS for moment in _MOMENTS],
+        *[field(f"joint_{joint}", pa.float64(), "rad", f"the {joint.replace('_', ' ')} joint's angle")
+          for joint in _JOINTS],
+    ],
+)
+
+GRASPS = table(
+    "grasps",
+    "One row per recorded grasp: what was grasped and how, where the hand ended up, and its labels.",
+    [
+        field("grasp", pa.string(), "", "grasp id"),
+        field("object", pa.string(), "", "object name"),
+        field("scale", pa.float64(), "1", "object scale (1: nominal size)"),
+        field("strategy", pa.string(), "", "grasp strategy: spherical, side, top or box"),
+        field("preshape", pa.string(), "", "preshape: parallel (7th joint 0°), ball (60°) or opposed (90°)"),
+        field("preshape_rotation", pa.float64(), "rad", "7th joint of the preshape"),
+        field("preshape_proximal", pa.float64(), "rad", "proximal joints of the preshape"),
+        field("preshape_distal", pa.float64(), "rad", "distal joints of the preshape"),
+        *pose_fields("pose", "gripper (palm) pose at the static state", frame="object"),
+        *pose_fields("hand", "palm pose in the world at the static state"),
+        *pose_fields("object_pose", "object pose in the world at the static state"),
+        field("approach_x", pa.float64(), "1", "approach direction, x, world frame"),
+        field("approach_y", pa.float64(), "1", "approach direction, y, world frame"),
+        field("approach_z", pa.float64(), "1", "approach direction, z, world frame"),
+        field("approach_angle", pa.float64(), "rad", "angle between the approach direction and gravity"),
+        field("standoff", pa.float64(), "m", "distance backed off after the hand first touched"),
+        field("samples", pa.int32(), "1", "samples in the grasp's sequence"),
+        field("level", pa.string(), "", "last stage of the physical test passed: none, reached, lifted, "
+              "transported, rotated or pushed"),
+        field("stable", pa.bool_(), "", "at least rotated without the object moving in the hand"),
+        field("slip_translation", pa.float64(), "m", "largest motion of the object in the hand while held"),
+        field("slip_rotation", pa.float64(), "deg", "largest rotation of the object in the hand while held"),
+        field("epsilon_force", pa.float64(), "1", "largest ball in the grasp wrench space, forces (per N of grip)"),
+        field("epsilon_torque", pa.float64(), "m", "largest ball in the grasp wrench space, torques (per N)"),
+        field("epsilon_cmc", pa.float64(), "m", "distance of the contacts' centroid to the centre of mass"),
+    ],
+)
+
+GRASP_COUNTS = table(
+    "grasp_counts",
+    "One row per object and strategy of a grasp run: attempts, recorded grasps by class and by level.",
+    [
+        field("object", pa.string(), "", "object name"),
+        field("strategy", pa.string(), "", "grasp strategy"),
+        field("attempts", pa.int64(), "1", "grasps tried"),
+        field("misses", pa.int64(), "1", "tries whose fingers never touched the object (not recorded)"),
+        field("grasps", pa.int64(), "1", "grasps recorded"),
+        field("stable", pa.int64(), "1", "recorded grasps labelled stable"),
+        field("unstable", pa.int64(), "1", "recorded grasps labelled unstable"),
+        *[field(level, pa.int64(), "1", f"recorded grasps whose last stage passed was '{level}'")
+          for level in ("none", "reached", "lifted", "transported", "rotated", "pushed")],
+    ],
 )

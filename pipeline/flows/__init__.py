@@ -12,9 +12,9 @@ from typing import Callable
 
 from pathlib import Path
 
-from pipeline.checks import check_camera_recordings, check_push_recordings
-from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, PushExperimentConfig, PushSimConfig, TrackConfig,
-                              TrackExpConfig)
+from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
+from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspSimConfig, PushExperimentConfig, PushSimConfig,
+                              TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -65,6 +65,9 @@ FLOWS = {
         FlowSpec("track-exp", "tracker paper experiments: accuracy, occlusion, blur, occlusion with blur; "
                               "with and without the learned motion model", TrackExpConfig,
                  "pipeline.flows.tracking:track_exp", check_push_recordings),
+        FlowSpec("grasp-sim", "balanced stable and unstable grasps of each object by the three-finger hand with "
+                              "tactile pads: simulate, label by the physical test, record, extract", GraspSimConfig,
+                 "pipeline.flows.grasping:grasp_sim", check_grasp_recordings),
     )
 }
 

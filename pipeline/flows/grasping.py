@@ -1,0 +1,46 @@
+"""The `grasp-sim` flow: balanced grasps of every object under its strategies, recorded and extracted."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+from dashboards.blueprints import FLOW_BLUEPRINTS
+from pipeline.checks import check_grasp_recordings
+from pipeline.configs import GraspSimConfig
+from pipeline.run import RunContext
+from stages.grasp.extract import extract_grasps
+from stages.grasp.simulate import simulate_grasps
+
+
+def grasp_sim(ctx: RunContext, config: GraspSimConfig) -> None:
+    """simulate (one stage per object, strategy and shard, fanned out) → extract → report."""
+    if ctx.from_dir is not None:
+        check_grasp_recordings(ctx.from_dir)
+        episodes = ctx.digest_files(sorted((ctx.from_dir / "episodes").glob("grasps-*.mcap")))
+    else:
+        episodes = grasp_recordings(ctx, config)
+    ctx.run("extract", extract_grasps, {"rerun_grasps": config.rerun_grasps, "blueprint": FLOW_BLUEPRINTS["grasp-sim"]},
+            {"episodes": episodes})
+
+
+def grasp_recordings(ctx: RunContext, config: GraspSimConfig) -> list:
+    """Simulate the config's grasps; each object's and strategy's share of a shard is its own cached stage."""
+    handles = []
+    for object in config.objects:
+        for strategy in config.strategies_of(object):
+            for shard in range(config.shards):
+                handles.append(ctx.submit(
+                    f"simulate-grasps[{object}/{strategy}/{shard}]", simulate_grasps,
+                    {"object": object, "strategy": strategy, "scales": list(config.scales), "shard": shard,
+                     "stable": _share(config.per_class, config.shards, shard),
+                     "unstable": _share(config.per_class, config.shards, shard),
+                     "max_attempts": _share(config.max_attempts, config.shards, shard), "seed": config.seed,
+                     "world": asdict(config.world), "tactile": asdict(config.tactile),
+                     "shake": asdict(config.shake), "setup": asdict(config.setup)}))
+    outputs = ctx.wait(handles, label="simulate-grasps")
+    return [path for output in outputs for path in output.values() if path.suffix == ".mcap"]
+
+
+def _share(total: int, shards: int, shard: int) -> int:
+    """Shard `shard`'s part of `total`, the remainder going to the first shards."""
+    return total // shards + (1 if shard < total % shards else 0)

@@ -1,0 +1,232 @@
+"""Stage `extract-grasps`: grasp recordings → the `grasp_sequences` and `grasps` tables, and Rerun.
+
+Per sample, each pad's image is reduced to its six image moments (Eq. 5 of the TRO paper), the
+features the stability classifiers learn from; the images themselves stay in the MCAP. Rerun shows
+a few grasps per object and strategy (stable and unstable alike): the hand and the object in 3D
+over the grasp's samples, and the six pads as images.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+
+from schemas.channels import GRASP_TOPICS
+from schemas.errors import InputError
+from stages.common import se3
+from stages.common.mcap_io import RecordingReader
+from stages.common.parquet_io import write_table
+from stages.common.figures import save_figure
+from stages.common.rerun_log import Recording
+from stages.grasp import hand
+from stages.grasp.kinematics import LINKS, HandKinematics
+from stages.grasp.moments import MOMENTS, image_moments
+from stages.grasp.objects import grasp_object
+from stages.grasp.physical_test import LEVELS
+
+TEXEL_PIXELS = 8  # each texel as an 8 × 8 block in the viewer
+ROW_SPACING = 0.5  # m between the grasps shown side by side
+
+
+def extract_grasps(out_dir: Path, inputs: dict, *, rerun_grasps: int = 2, blueprint: dict | None = None) -> dict:
+    """Tables of every grasp in `inputs["episodes"]`; `rerun/grasps.rrd` with up to `rerun_grasps`
+    stable and as many unstable grasps per object and strategy.
+
+    Returns:
+        Counts for the manifest.
+    """
+    sequences, grasps, images, attempts = [], [], {}, []
+    for path in inputs["episodes"]:
+        frame, rows, pads = read_grasp_recording(path)
+        sequences.append(frame)
+        grasps.append(rows)
+        images.update(pads)
+        attempts.append(_attempts(path))
+    sequences = pd.concat(sequences, ignore_index=True)
+    grasps = pd.concat(grasps, ignore_index=True)
+    counts = grasp_counts(grasps, pd.DataFrame(attempts))
+    tables = out_dir / "tables"
+    write_table(sequences, tables / "grasp_sequences.parquet", "grasp_sequences")
+    write_table(grasps, tables / "grasps.parquet", "grasps")
+    write_table(counts, tables / "grasp_counts.parquet", "grasp_counts")
+    _plot_levels(counts, out_dir / "figures" / "grasp_levels.png")
+    shown = _chosen(grasps, rerun_grasps)
+    with Recording(out_dir / "rerun" / "grasps.rrd", "dexter", "grasp-sim", blueprint=blueprint) as rec, \
+            HandKinematics() as kinematics:
+        for slot, (_, grasp) in enumerate(shown.iterrows()):
+            _log_grasp(rec, kinematics, slot, grasp, sequences[sequences["grasp"] == grasp["grasp"]],
+                       images[grasp["grasp"]])
+    return {"grasps": len(grasps), "samples": len(sequences), "stable": int(grasps["stable"].sum()),
+            "shown in rerun": len(shown)}
+
+
+def read_grasp_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
+    """One grasp recording as rows of the `grasp_sequences` and `grasps` tables, and per grasp
+    its pad images (pad name → (samples, rows, cols)) and palm and object poses per sample.
+
+    Raises:
+        InputError: naming the file and the topic, if a grasp channel is missing or a grasp's
+            samples do not line up across its channels.
+    """
+    reader = RecordingReader(path)
+    reader.require(GRASP_TOPICS)
+    tactile = [m for _, _, m in reader.messages("/grasp/tactile")]
+    joints = [m for _, _, m in reader.messages("/grasp/joints")]
+    _, _, hand_p, hand_q = reader.poses("/grasp/hand_pose")
+    _, _, object_p, object_q = reader.poses("/grasp/object_pose")
+    results = [m for _, _, m in reader.messages("/grasp/result")]
+    lengths = {"/grasp/joints": len(joints), "/grasp/hand_pose": len(hand_p), "/grasp/object_pose": len(object_p)}
+    for topic, count in lengths.items():
+        if count != len(tactile):
+            raise InputError(f"{count} samples, but {len(tactile)} tactile frames", source=path, field=topic)
+    if sum(r["samples"] for r in results) != len(tactile):
+        raise InputError("the results' sample counts do not add up to the tactile frames", source=path,
+                         field="/grasp/result")
+    rows, extras, start = [], {}, 0
+    for result in results:
+        grasp, count = result["grasp"], result["samples"]
+        window = slice(start, start + count)
+        frames, sample_joints = tactile[window], joints[window]
+        if any(m["grasp"] != grasp for m in frames) or any(m["grasp"] != grasp for m in sample_joints):
+            raise InputError(f"samples of grasp '{grasp}' are out of order", source=path, field="/grasp/tactile")
+        pads = {pad.name: np.array([m["pads"][pad.name] for m in frames], dtype=np.uint16) for pad in hand.PADS}
+        for pad in hand.PADS:
+            if pads[pad.name].shape[1:] != (pad.shape.rows, pad.shape.cols):
+                raise InputError(f"pad '{pad.name}' of grasp '{grasp}' has images of shape "
+                                 f"{pads[pad.name].shape[1:]}, not {(pad.shape.rows, pad.shape.cols)}",
+                                 source=path, field="/grasp/tactile")
+        columns = {"grasp": grasp, "sample": [m["sample"] for m in frames], "t": [m["t"] for m in frames]}
+        for name, stack in pads.items():
+            for moment, values in zip(MOMENTS, image_moments(stack).T):
+                columns[f"{name}_{moment}"] = values
+        positions = np.array([m["positions"] for m in sample_joints], dtype=float)
+        for k, joint in enumerate(hand.JOINTS):
+            columns[f"joint_{joint}"] = positions[:, k]
+        rows.append(pd.DataFrame(columns))
+        extras[grasp] = {"pads": pads, "hand": (hand_p[window], hand_q[window]),
+                         "object": (object_p[window], object_q[window])}
+        start += count
+    sequences = pd.DataFrame(rows[0].columns) if not rows else pd.concat(rows, ignore_index=True)
+    return sequences, _grasp_rows(results, hand_p, hand_q, object_p, object_q), extras
+
+
+def _attempts(path: Path) -> dict:
+    """The attempt counts a grasp recording's metadata holds, with its object and strategy."""
+    metadata = RecordingReader(path).metadata()
+    if "grasps" not in metadata or "attempts" not in metadata:
+        raise InputError("not a grasp recording (no 'grasps' and 'attempts' metadata)", source=path,
+                         field="metadata")
+    counts = {key: int(metadata["attempts"][key]) for key in ("attempts", "misses")}
+    return {"object": metadata["grasps"]["object"], "strategy": metadata["grasps"]["strategy"], **counts}
+
+
+def grasp_counts(grasps: pd.DataFrame, attempts: pd.DataFrame) -> pd.DataFrame:
+    """Per object and strategy: attempts, misses, recorded grasps by class and by level."""
+    keys = ["object", "strategy"]
+    tried = attempts.groupby(keys, sort=True)[["attempts", "misses"]].sum()
+    levels = pd.crosstab([grasps["object"], grasps["strategy"]], grasps["level"]).reindex(columns=LEVELS, fill_value=0)
+    classes = grasps.groupby(keys)["stable"].agg(grasps="size", stable="sum")
+    classes["unstable"] = classes["grasps"] - classes["stable"]
+    table = tried.join(classes, how="left").join(levels, how="left").fillna(0).astype("int64")
+    return table.reset_index()
+
+
+def _plot_levels(counts: pd.DataFrame, path: Path) -> None:
+    """Stacked bars: how far each object's and strategy's grasps got in the physical test."""
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(max(6.0, 2.5 + 0.9 * len(counts)), 4.0))
+    labels = [f"{o}\n{s}" for o, s in zip(counts["object"], counts["strategy"])]
+    bottom = np.zeros(len(counts))
+    colours = plt.get_cmap("RdYlGn")(np.linspace(0.05, 0.95, len(LEVELS)))
+    for level, colour in zip(LEVELS, colours):
+        axes.bar(labels, counts[level], bottom=bottom, color=colour, label=level)
+        bottom += counts[level].to_numpy()
+    axes.axhline(0, color="black", linewidth=0.5)
+    axes.set_ylabel("recorded grasps")
+    axes.set_title("Last stage of the physical test passed")
+    axes.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    axes.tick_params(axis="x", labelsize=8)
+    save_figure(figure, path)
+
+
+def _grasp_rows(results: list[dict], hand_p, hand_q, object_p, object_q) -> pd.DataFrame:
+    rows, last = [], -1
+    for result in results:
+        last += result["samples"]
+        row = {key: result[key] for key in ("grasp", "object", "scale", "strategy", "preshape", "approach_angle",
+                                            "standoff", "samples", "level", "stable", "epsilon_force",
+                                            "epsilon_torque")}
+        row.update(zip(("preshape_rotation", "preshape_proximal", "preshape_distal"), result["preshape_joints"]))
+        row.update(zip(("approach_x", "approach_y", "approach_z"), result["approach"]))
+        for prefix, position, quat in (("pose", result["object_hand_position"], result["object_hand_quat"]),
+                                       ("hand", hand_p[last], hand_q[last]),
+                                       ("object_pose", object_p[last], object_q[last])):
+            row.update(zip([f"{prefix}_{s}" for s in ("x", "y", "z", "qx", "qy", "qz", "qw")], [*position, *quat]))
+        for key in ("slip_translation", "slip_rotation", "epsilon_cmc"):
+            row[key] = np.nan if result[key] is None else result[key]
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _chosen(grasps: pd.DataFrame, per_class: int) -> pd.DataFrame:
+    """The first `per_class` stable and unstable grasps of each object and strategy."""
+    return grasps.groupby(["object", "strategy", "stable"], sort=True).head(per_class)
+
+
+def _log_grasp(rec: Recording, kinematics: HandKinematics, slot: int, grasp: pd.Series, samples: pd.DataFrame,
+               extra: dict) -> None:
+    """Grasp number `slot` of the recording, set apart from the others by `slot` × `ROW_SPACING` in
+    the world and by its tactile mosaic's width in the image view."""
+    root = f"world/{grasp['grasp']}"
+    model = grasp_object(grasp["object"], grasp["scale"])
+    vertices, faces = model.mesh()
+    rec.mesh(f"{root}/object", vertices, faces, color=model.color)
+    rec.box(f"{root}/hand/palm", (hand.PALM_RADIUS, hand.PALM_RADIUS, hand.PALM_DEPTH / 2), (90, 90, 100))
+    lengths = {link: hand.PROXIMAL_LENGTH if "proximal" in link else hand.DISTAL_LENGTH for link in LINKS}
+    for link, length in lengths.items():
+        rec.box(f"{root}/hand/{link}", (hand.SEGMENT_THICKNESS / 2, hand.SEGMENT_WIDTH / 2, length / 2),
+                (160, 160, 170))
+    joints = samples[[f"joint_{j}" for j in hand.JOINTS]].to_numpy()
+    hand_p, hand_q = extra["hand"]
+    object_p, object_q = extra["object"]
+    pads = extra["pads"]
+    mosaic_width = tactile_mosaic({name: stack[0] for name, stack in pads.items()}).shape[1]
+    for k, (sample, t) in enumerate(zip(samples["sample"], samples["t"])):
+        rec.set_time(int(sample), float(t))
+        if k == 0:
+            rec.pose(root, (slot * ROW_SPACING, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+            rec.pose(f"tactile/{grasp['grasp']}", (slot * (mosaic_width + TEXEL_PIXELS), 0.0, 0.0), (0, 0, 0, 1.0))
+            rec.text(f"{root}/label", f"{grasp['object']}, {grasp['strategy']} grasp, {grasp['preshape']} preshape: "
+                     f"{grasp['level']} ({'stable' if grasp['stable'] else 'unstable'})")
+        rec.pose(f"{root}/object", object_p[k], object_q[k])
+        T_hand = se3.from_pos_quat(hand_p[k], hand_q[k])
+        palm = T_hand @ se3.from_euler6([0, 0, 0, 0, 0, -hand.PALM_DEPTH / 2])
+        rec.pose(f"{root}/hand/palm", *se3.to_pos_quat(palm))
+        for link, T_link in zip(LINKS, kinematics.link_poses(T_hand, joints[k])):
+            centre = T_link @ se3.from_euler6([0, 0, 0, 0, 0, lengths[link] / 2])
+            rec.pose(f"{root}/hand/{link}", *se3.to_pos_quat(centre))
+        rec.image(f"tactile/{grasp['grasp']}/pads", tactile_mosaic({name: stack[k] for name, stack in pads.items()}))
+        rec.scalar(f"metrics/{grasp['grasp']}/pressure", float(sum(stack[k].sum() for stack in pads.values())))
+
+
+def tactile_mosaic(images: dict[str, np.ndarray]) -> np.ndarray:
+    """The six pads as one colour-mapped BGR picture: a column per finger, the distal pad above the
+    proximal one (as they sit on an upright finger), each texel a block of pixels, 12-bit counts
+    mapped onto the colour scale."""
+    gap = TEXEL_PIXELS
+    columns = []
+    for finger in hand.FINGERS:
+        distal = np.flipud(images[f"{finger}_distal"])  # rows run from the joint: the fingertip on top
+        proximal = np.flipud(images[f"{finger}_proximal"])
+        spacer = np.zeros((1, proximal.shape[1]), dtype=proximal.dtype)
+        columns.append(np.vstack([distal, spacer, proximal]))
+    height = max(c.shape[0] for c in columns)
+    spacer = np.zeros((height, 1), dtype=columns[0].dtype)
+    texels = np.hstack([part for column in columns for part in (column, spacer)][:-1])
+    scaled = cv2.convertScaleAbs(texels, alpha=255.0 / 4095.0)
+    big = cv2.resize(scaled, None, fx=gap, fy=gap, interpolation=cv2.INTER_NEAREST)
+    return cv2.applyColorMap(big, cv2.COLORMAP_INFERNO)
