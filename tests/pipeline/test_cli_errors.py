@@ -31,6 +31,9 @@ def run_cli(capsys, *argv):
     (["run", "track"], "--from"),
     (["run", "track-exp", "--set", "filter.cue=sift"], "filter.cue"),
     (["run", "track-exp", "--set", "trackers=['kalman']"], "trackers"),
+    (["run", "grasp-sim", "--set", "strategies=[pinch]"], "strategies"),
+    (["run", "grasp-sim", "--set", "objects=[cylinder,/nonexistent/mug.obj]"], "/nonexistent/mug.obj"),
+    (["run", "grasp-sim", "--set", "per_class=0"], "per_class"),
     (["serve", "demo", "--cron", "every day"], "every day"),
     (["report", "/nonexistent/run"], "/nonexistent/run"),
 ])
@@ -88,3 +91,11 @@ def test_console_script_exit_status(tmp_path):
     done = subprocess.run([str(dexter), "run", "demo", "--set", "seed=x"], capture_output=True, text=True)
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == ["dexter: error: config: field 'seed': expected int, got str 'x'"]
+
+
+def test_an_unloadable_grasp_mesh_is_one_line_naming_the_file(tmp_path, capsys):
+    mesh = tmp_path / "mug.obj"
+    mesh.write_text("v 0 0 0\nv 1 0 0\nf 1 2 7\n")
+    status, err = run_cli(capsys, "run", "grasp-sim", "--set", f"objects=['{mesh}']")
+    assert status == 2 and len(err.splitlines()) == 1
+    assert str(mesh) in err and "objects" in err

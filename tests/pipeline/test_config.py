@@ -3,7 +3,7 @@ import dataclasses
 import pytest
 
 from pipeline import config as configlib
-from pipeline.configs import DemoConfig
+from pipeline.configs import DemoConfig, GraspSimConfig
 from schemas.errors import InputError
 
 
@@ -19,6 +19,15 @@ def test_overrides_parse_toml_literals_and_reach_into_sections():
     assert config.object == "small_box"
     assert config.world.com_offset == (0.01, 0.0, 0.0)
     assert config.predictors == ("static",)
+
+
+def test_lists_of_bare_words_parse_as_strings_and_numbers_keep_their_type():
+    config = configlib.resolve(GraspSimConfig, overrides=["objects=[cylinder, box]", "scales=[1, 1.25]",
+                                                          "strategies=[]", "setup.standoff=[0, 0.01]"])
+    assert config.objects == ("cylinder", "box")
+    assert config.scales == (1.0, 1.25) and config.strategies == ()
+    assert config.setup.standoff == (0.0, 0.01)
+    assert config.strategies_of("box") == ("box",) and config.strategies_of("cone") == ("spherical",)
 
 
 def test_toml_file_then_overrides(tmp_path):

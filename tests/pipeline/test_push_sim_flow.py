@@ -16,7 +16,7 @@ from pipeline.cli import main
 from pipeline.configs import PushSimConfig
 from pipeline.engine import run_flow
 from pipeline.home import cache_dir
-from schemas.channels import CHANNELS
+from schemas.channels import CHANNELS, PUSH_OPTIONAL_TOPICS, PUSH_REQUIRED_TOPICS
 
 TINY_CAMERA = ["camera.enabled=true", "camera.width=80", "camera.height=60", "camera.focal_px=70.0", "camera.fps=15"]
 
@@ -32,9 +32,10 @@ def test_camera_run_has_every_channel_with_a_schema_for_the_plain_reader(tmp_pat
         reader = make_reader(handle)
         summary = reader.get_summary()
         schemas = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
-        assert set(schemas) == set(CHANNELS)
-        assert all(schemas[topic].name == spec.schema_name and schemas[topic].data for topic, spec in CHANNELS.items())
-        assert {channel.topic for _, channel, _ in reader.iter_messages()} == set(CHANNELS)
+        push_topics = PUSH_REQUIRED_TOPICS | PUSH_OPTIONAL_TOPICS
+        assert set(schemas) == push_topics
+        assert all(schemas[topic].name == CHANNELS[topic].schema_name and schemas[topic].data for topic in push_topics)
+        assert {channel.topic for _, channel, _ in reader.iter_messages()} == push_topics
     assert (out / "rerun" / "extract.rrd").is_file() and (out / "tables" / "push_steps.parquet").is_file()
     assert "| trials | 1 |" in (out / "report.md").read_text()
 

@@ -85,3 +85,14 @@ def test_table_registers_a_new_table_and_refuses_duplicates(monkeypatch):
         table("twice", "dup", [field("k", pa.int32(), "", "a"), field("k", pa.int32(), "", "b")])
     with pytest.raises(ValueError, match="no unit"):
         table("unitless", "no unit", [pa.field("k", pa.int32())])
+
+
+def test_the_grasp_tables_name_the_hands_pads_joints_moments_and_levels():
+    from stages.grasp.hand import JOINTS, PADS
+    from stages.grasp.moments import MOMENTS
+    from stages.grasp.physical_test import LEVELS
+
+    sequences = table_schema("grasp_sequences").names
+    assert [f"{pad.name}_{m}" for pad in PADS for m in MOMENTS] == sequences[3:3 + 36]
+    assert [f"joint_{joint}" for joint in JOINTS] == sequences[3 + 36:]
+    assert list(LEVELS) == table_schema("grasp_counts").names[-len(LEVELS):]

@@ -40,7 +40,7 @@ PLAN = {
 
 
 def write_recording(path: Path) -> Path:
-    """A recording with every channel of the contract and two metadata records."""
+    """A push recording with every push channel of the contract and two metadata records."""
     with RecordingWriter(path) as rec:
         rec.metadata("batch", {"batch": "1", "object": "box"})
         rec.json("/push/plan", T0, 0, PLAN)
@@ -65,6 +65,9 @@ def write_recording(path: Path) -> Path:
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory) -> Path:
     return write_recording(tmp_path_factory.mktemp("rec") / "push.mcap")
+
+
+PUSH_TOPICS = PUSH_REQUIRED_TOPICS | PUSH_OPTIONAL_TOPICS
 
 
 def test_contract_channels_and_required_topics():
@@ -100,7 +103,7 @@ def test_unknown_message_schema_raises_input_error():
 
 def test_channels_counts_and_metadata(recording):
     with RecordingReader(recording) as reader:
-        assert reader.channels() == {topic: spec.schema_name for topic, spec in CHANNELS.items()}
+        assert reader.channels() == {topic: CHANNELS[topic].schema_name for topic in PUSH_TOPICS}
         counts = reader.message_counts()
         assert counts["/finger/pose"] == N and counts["/push/contact"] == N and counts["/push/plan"] == 1
         assert counts["/camera/image"] == 1 and counts["/camera/calibration"] == 1 and counts["/tf"] == N
@@ -109,7 +112,7 @@ def test_channels_counts_and_metadata(recording):
             "trial/000003": {"trial": "3", "start_ns": str(T0)},
         }
         reader.require(PUSH_REQUIRED_TOPICS)
-        reader.require(CHANNELS)
+        reader.require(PUSH_TOPICS)
 
 
 def test_pose_round_trip_is_exact(recording):
@@ -172,7 +175,7 @@ def test_plain_mcap_reader_sees_every_channel_with_a_schema(recording):
         seen = {}
         for schema, channel, _ in reader.iter_messages():
             seen[channel.topic] = (schema.name, schema.encoding, channel.message_encoding, schema.data)
-    assert set(seen) == set(CHANNELS)
+    assert set(seen) == PUSH_TOPICS
     for topic, (name, schema_encoding, message_encoding, data) in seen.items():
         spec = CHANNELS[topic]
         assert (name, schema_encoding, message_encoding) == (
@@ -194,7 +197,7 @@ def test_rerun_mcap_check_accepts_the_recording(recording):
     subprocess.run([rerun, "analytics", "disable"], capture_output=True, timeout=60)
     result = subprocess.run([rerun, "mcap", "check", recording], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stdout + result.stderr
-    for topic in CHANNELS:
+    for topic in PUSH_TOPICS:
         assert topic in result.stdout
 
 
