@@ -9,23 +9,38 @@ from schemas.errors import InputError
 from stages.common.mcap_io import RecordingReader
 
 
+GRASP_RECORDINGS = "grasps-*.mcap"
+"""File names of grasp recordings in a run's `episodes/`; every other `*.mcap` there is a push recording."""
+
+
+def push_recordings_in(run_dir: Path) -> list[Path]:
+    """The push recordings of a run folder, sorted."""
+    episodes = Path(run_dir) / "episodes"
+    grasps = set(episodes.glob(GRASP_RECORDINGS))
+    return sorted(path for path in episodes.glob("*.mcap") if path not in grasps)
+
+
+def grasp_recordings_in(run_dir: Path) -> list[Path]:
+    """The grasp recordings of a run folder, sorted."""
+    return sorted((Path(run_dir) / "episodes").glob(GRASP_RECORDINGS))
+
+
 def check_push_recordings(run_dir: Path) -> None:
-    """Every `episodes/*.mcap` of `run_dir` opens and has the push channels with their schemas.
+    """Every push recording of `run_dir` opens and has the push channels with their schemas.
 
     Reads only the files' summaries, never their messages.
     """
-    _check_recordings(run_dir, "*.mcap", PUSH_REQUIRED_TOPICS)
+    _check_recordings(run_dir, push_recordings_in(run_dir), "episodes/*.mcap", PUSH_REQUIRED_TOPICS)
 
 
 def check_grasp_recordings(run_dir: Path) -> None:
-    """Every `episodes/grasps-*.mcap` of `run_dir` opens and has the grasp channels."""
-    _check_recordings(run_dir, "grasps-*.mcap", GRASP_TOPICS)
+    """Every grasp recording (`episodes/grasps-*.mcap`) of `run_dir` opens and has the grasp channels."""
+    _check_recordings(run_dir, grasp_recordings_in(run_dir), f"episodes/{GRASP_RECORDINGS}", GRASP_TOPICS)
 
 
-def _check_recordings(run_dir: Path, pattern: str, topics: frozenset[str]) -> None:
-    found = sorted((Path(run_dir) / "episodes").glob(pattern))
+def _check_recordings(run_dir: Path, found: list[Path], pattern: str, topics: frozenset[str]) -> None:
     if not found:
-        raise InputError(f"no recordings (episodes/{pattern}) to re-process", source=run_dir, field="episodes")
+        raise InputError(f"no recordings ({pattern}) to re-process", source=run_dir, field="episodes")
     for path in found:
         with RecordingReader(path) as reader:
             reader.require(topics)
@@ -37,7 +52,7 @@ def check_camera_recordings(run_dir: Path) -> None:
     from stages.track.episodes import CAMERA_TOPICS
 
     check_push_recordings(run_dir)
-    paths = sorted((Path(run_dir) / "episodes").glob("*.mcap"))
+    paths = push_recordings_in(run_dir)
     filmed = [path for path in paths if has_camera(path)]
     if not filmed:
         with RecordingReader(paths[0]) as reader:

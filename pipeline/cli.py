@@ -66,6 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--camera-trials", type=int, default=1, help="push-sim: trials with camera per worker")
     bench.add_argument("--poe-trials", type=int, default=900, help="push-poe: training pushes to simulate")
     bench.add_argument("--bandwidth-trials", type=int, default=90, help="kde-bandwidth: pushes to simulate")
+    bench.add_argument("--grasp-attempts", type=int, default=10, help="grasp-sim: grasps per worker")
     bench.add_argument("--from", dest="from_dir", type=Path,
                        help="push-poe, kde-bandwidth: learn from this run's tables instead")
     bench.set_defaults(handler=_bench)
@@ -169,7 +170,7 @@ def _bench(args) -> int:
     options = {"push-sim": dict(trials=args.trials, camera_trials=args.camera_trials),
                "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir),
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
-               "track-fps": {}}
+               "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts)}
     for name in [args.name] if args.name else list(BENCHMARKS):
         print_rows(name, BENCHMARKS[name](**options[name]))
     return 0

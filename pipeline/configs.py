@@ -80,9 +80,14 @@ class DemoConfig(PushRecordingConfig):
     track_camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True, width=320, height=240,
                                                                             focal_px=262.5))
     trackers: tuple[str, ...] = ("static", "learned", "pure_prediction")
+    grasps: bool = True  # also record and extract a few grasps (the `grasp` section)
+    grasp: GraspSimConfig = field(default_factory=lambda: GraspSimConfig(
+        objects=("cylinder",), strategies=("side",), per_class=2, shards=1, max_attempts=100))
 
     def validate(self) -> None:
         super().validate()
+        if self.grasps:
+            self.grasp.validate()
         if not 2 <= self.folds <= self.trials:
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
         if self.track_pushes < 0:

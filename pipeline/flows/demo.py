@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
-from pipeline.checks import has_camera
+from pipeline.checks import grasp_recordings_in, has_camera
 from pipeline.configs import DemoConfig
 from pipeline.flows.evaluation import evaluate_predictors
+from pipeline.flows.grasping import grasp_sim
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.flows.tracking import track_and_summarise
 from pipeline.run import RunContext
@@ -18,7 +19,7 @@ TRACK_ID = 1_000_000  # the camera push's trial id, apart from the forward model
 def demo(ctx: RunContext, config: DemoConfig) -> None:
     """simulate (and one camera push) → extract → fit and evaluate the forward models (product of
     experts, LWPR, physics, references) → track the camera push with and without the learned
-    model → report."""
+    model → a few balanced grasps of a cylinder, recorded and extracted → report."""
     blueprint = FLOW_BLUEPRINTS["demo"]
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
@@ -39,4 +40,6 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     trackers = [name for name in config.trackers if name == "static" or model is not None]
     if filmed and trackers:
         track_and_summarise(ctx, "demo", {"demo": (filmed, model)}, trackers=trackers, seed=config.seed)
+    if config.grasps and (ctx.from_dir is None or grasp_recordings_in(ctx.from_dir)):
+        grasp_sim(ctx, config.grasp)
 

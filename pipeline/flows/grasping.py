@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
-from pipeline.checks import check_grasp_recordings
+from pipeline.checks import check_grasp_recordings, grasp_recordings_in
 from pipeline.configs import GraspSimConfig
 from pipeline.run import RunContext
 from stages.grasp.extract import extract_grasps
@@ -16,10 +16,10 @@ def grasp_sim(ctx: RunContext, config: GraspSimConfig) -> None:
     """simulate (one stage per object, strategy and shard, fanned out) → extract → report."""
     if ctx.from_dir is not None:
         check_grasp_recordings(ctx.from_dir)
-        episodes = ctx.digest_files(sorted((ctx.from_dir / "episodes").glob("grasps-*.mcap")))
+        episodes = ctx.digest_files(grasp_recordings_in(ctx.from_dir))
     else:
         episodes = grasp_recordings(ctx, config)
-    ctx.run("extract", extract_grasps, {"rerun_grasps": config.rerun_grasps, "blueprint": FLOW_BLUEPRINTS["grasp-sim"]},
+    ctx.run("extract-grasps", extract_grasps, {"rerun_grasps": config.rerun_grasps, "blueprint": FLOW_BLUEPRINTS["grasp-sim"]},
             {"episodes": episodes})
 
 

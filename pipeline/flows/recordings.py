@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from pipeline.checks import check_push_recordings
+from pipeline.checks import check_push_recordings, push_recordings_in
 from pipeline.configs import PushRecordingConfig
 from pipeline.run import RunContext
 from stages.push.camera import CameraParams
@@ -27,7 +27,7 @@ class DatasetPart:
 def recordings_from(ctx: RunContext) -> list[Path]:
     """The push recordings of the `--from` run folder, checked and registered by content."""
     check_push_recordings(ctx.from_dir)
-    return ctx.digest_files(sorted((ctx.from_dir / "episodes").glob("*.mcap")))
+    return ctx.digest_files(push_recordings_in(ctx.from_dir))
 
 
 def push_recordings(ctx: RunContext, config: PushRecordingConfig) -> list[Path]:
