@@ -12,6 +12,7 @@ from schemas.errors import InputError
 from stages.grasp.episode import GraspSetup
 from stages.grasp.objects import grasp_object
 from stages.grasp.physical_test import ShakeParams
+from stages.grasp.simulate import GRASP_WINDOW_NS
 from stages.grasp.strategies import STRATEGIES, paper_strategies
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorldParams
@@ -271,3 +272,14 @@ class GraspSimConfig:
                              field="max_attempts")
         if self.rerun_grasps < 0:
             raise InputError("must not be negative", source="config", field="rerun_grasps")
+        for key, values in (("objects", self.objects), ("strategies", self.strategies)):
+            if len(set(values)) < len(values):
+                raise InputError("lists one twice", source="config", field=key)
+        low, high = self.setup.standoff
+        if not 0 <= low <= high:
+            raise InputError("needs 0 <= low <= high (m)", source="config", field="setup.standoff")
+        if self.world.sample_hz <= 0:
+            raise InputError("must be positive", source="config", field="world.sample_hz")
+        if not 0 < self.world.max_close_seconds < GRASP_WINDOW_NS / 1e9:
+            raise InputError(f"must be positive and under a grasp's recording window of {GRASP_WINDOW_NS / 1e9:g} s",
+                             source="config", field="world.max_close_seconds")

@@ -317,7 +317,8 @@ GRASP_COUNTS = table(
         field("object", pa.string(), "", "object name"),
         field("strategy", pa.string(), "", "grasp strategy"),
         field("attempts", pa.int64(), "1", "grasps tried"),
-        field("misses", pa.int64(), "1", "tries whose fingers never touched the object (not recorded)"),
+        field("misses", pa.int64(), "1", "tries not recorded: the hand would start in the table, or its fingers "
+              "never touched the object"),
         field("grasps", pa.int64(), "1", "grasps recorded"),
         field("stable", pa.int64(), "1", "recorded grasps labelled stable"),
         field("unstable", pa.int64(), "1", "recorded grasps labelled unstable"),

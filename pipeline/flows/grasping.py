@@ -9,6 +9,7 @@ from pipeline.checks import check_grasp_recordings, grasp_recordings_in
 from pipeline.configs import GraspSimConfig
 from pipeline.run import RunContext
 from stages.grasp.extract import extract_grasps
+from stages.grasp.objects import object_label
 from stages.grasp.simulate import simulate_grasps
 
 
@@ -24,17 +25,17 @@ def grasp_sim(ctx: RunContext, config: GraspSimConfig) -> None:
 
 
 def grasp_recordings(ctx: RunContext, config: GraspSimConfig) -> list:
-    """Simulate the config's grasps; each object's and strategy's share of a shard is its own cached stage."""
-    handles = []
+    """Simulate the config's grasps: each shard of an object's and strategy's grasps is a cached stage of its own."""
+    handles, shards = [], min(config.shards, config.per_class)
     for object in config.objects:
         for strategy in config.strategies_of(object):
-            for shard in range(config.shards):
+            for shard in range(shards):  # never more shards than grasps to record
                 handles.append(ctx.submit(
-                    f"simulate-grasps[{object}/{strategy}/{shard}]", simulate_grasps,
+                    f"simulate-grasps[{object_label(object)}/{strategy}/{shard}]", simulate_grasps,
                     {"object": object, "strategy": strategy, "scales": list(config.scales), "shard": shard,
-                     "stable": _share(config.per_class, config.shards, shard),
-                     "unstable": _share(config.per_class, config.shards, shard),
-                     "max_attempts": _share(config.max_attempts, config.shards, shard), "seed": config.seed,
+                     "stable": _share(config.per_class, shards, shard),
+                     "unstable": _share(config.per_class, shards, shard),
+                     "max_attempts": _share(config.max_attempts, shards, shard), "seed": config.seed,
                      "world": asdict(config.world), "tactile": asdict(config.tactile),
                      "shake": asdict(config.shake), "setup": asdict(config.setup)}))
     outputs = ctx.wait(handles, label="simulate-grasps")

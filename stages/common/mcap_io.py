@@ -149,6 +149,10 @@ class RecordingWriter:
             )
         return self._channel_ids[topic]
 
+    def declare(self, topic: str) -> None:
+        """Registers ``topic``'s channel now, so that the recording has it even if no message follows."""
+        self._channel(topic, channel_spec(topic, self.path).schema_name)
+
     def _write(self, topic: str, log_time_ns: int, sequence: int, data: bytes, schema_name: str) -> None:
         if not 0 <= int(log_time_ns) < _UINT64:
             raise InputError(f"log time {log_time_ns} ns is not a uint64", source=self.path, field=topic)

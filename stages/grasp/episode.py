@@ -2,8 +2,8 @@
 
 The plan is made for the object's nominal pose, but the object stands offset from it, as a
 robot's pose estimate is off. The preshaped hand moves along the planned approach line towards
-the nominal centre of mass until it first touches something (a guarded move), backs off by a
-random standoff, and the fingers close; what the pads and joints read from the first contact to
+the object's nominal centre (its frame's origin) until it first touches something (a guarded
+move), returns to the last free position plus a random standoff, and the fingers close; what the pads and joints read from the first contact to
 the static state is the grasp's sequence. The physical test then gives its level, and the
 contacts at the static state its analytic qualities.
 """
@@ -41,7 +41,6 @@ class GraspEpisode:
 
     plan: GraspPlan
     standoff: float  # m
-    T_world_nominal: np.ndarray  # where the plan thought the object was
     T_world_object: np.ndarray  # at the static state
     T_world_hand: np.ndarray  # at the static state
     samples: list[Sample]
@@ -62,6 +61,7 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
     Returns None when the plan cannot be carried out (the hand would start inside the table) or
     the closing fingers never touch the object: the papers record neither.
     """
+    world.reset()
     model = world.model
     T_nominal = se3.from_euler6([0.0, 0.0, 0.0, 0.0, 0.0, model.rest_height()])
     plan = plan_grasp(strategy, T_nominal, model.half_extents(), rng)
@@ -81,13 +81,13 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
     qualities = grasp_qualities(points, normals, world.centre_of_mass(), world.params.finger_friction)
     T_object, T_hand = world.object_pose(), world.hand_pose()
     outcome = physical_test(world, shake)
-    return GraspEpisode(plan, standoff, T_nominal, T_object, T_hand, samples, outcome, qualities)
+    return GraspEpisode(plan, standoff, T_object, T_hand, samples, outcome, qualities)
 
 
 def guarded_approach(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standoff: float) -> np.ndarray | None:
-    """The palm's pose after moving along the approach line towards `centre` until the hand first
-    touches the object or the table, backed off by one step and `standoff`; None if the hand
-    touches something where the move starts."""
+    """The palm's pose after moving along the approach line towards `centre` in steps until the
+    hand first touches the object or the table: the last free position, backed off by `standoff`;
+    None if the hand touches something where the move starts."""
     T = np.eye(4)
     T[:3, :3] = plan.hand_orientation()
     approach = T[:3, 2]

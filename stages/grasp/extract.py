@@ -8,6 +8,7 @@ over the grasp's samples, and the six pads as images.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import cv2
@@ -16,6 +17,7 @@ import pandas as pd
 
 from schemas.channels import GRASP_TOPICS
 from schemas.errors import InputError
+from schemas.tables import table_schema
 from stages.common import se3
 from stages.common.mcap_io import RecordingReader
 from stages.common.parquet_io import write_table
@@ -45,8 +47,8 @@ def extract_grasps(out_dir: Path, inputs: dict, *, rerun_grasps: int = 2, bluepr
         grasps.append(rows)
         images.update(pads)
         attempts.append(_attempts(path))
-    sequences = pd.concat(sequences, ignore_index=True)
-    grasps = pd.concat(grasps, ignore_index=True)
+    sequences = _concat(sequences, "grasp_sequences")
+    grasps = _concat(grasps, "grasps")
     counts = grasp_counts(grasps, pd.DataFrame(attempts))
     tables = out_dir / "tables"
     write_table(sequences, tables / "grasp_sequences.parquet", "grasp_sequences")
@@ -68,59 +70,102 @@ def read_grasp_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[s
     its pad images (pad name → (samples, rows, cols)) and palm and object poses per sample.
 
     Raises:
-        InputError: naming the file and the topic, if a grasp channel is missing or a grasp's
-            samples do not line up across its channels.
+        InputError: naming the file and the topic, if a grasp channel is missing, a message lacks
+            a key or holds a value of the wrong kind, or a grasp's samples do not line up across
+            its channels.
     """
-    reader = RecordingReader(path)
-    reader.require(GRASP_TOPICS)
-    tactile = [m for _, _, m in reader.messages("/grasp/tactile")]
-    joints = [m for _, _, m in reader.messages("/grasp/joints")]
-    _, _, hand_p, hand_q = reader.poses("/grasp/hand_pose")
-    _, _, object_p, object_q = reader.poses("/grasp/object_pose")
-    results = [m for _, _, m in reader.messages("/grasp/result")]
-    lengths = {"/grasp/joints": len(joints), "/grasp/hand_pose": len(hand_p), "/grasp/object_pose": len(object_p)}
-    for topic, count in lengths.items():
-        if count != len(tactile):
-            raise InputError(f"{count} samples, but {len(tactile)} tactile frames", source=path, field=topic)
-    if sum(r["samples"] for r in results) != len(tactile):
+    with RecordingReader(path) as reader:
+        reader.require(GRASP_TOPICS)
+        tactile_times, tactile = _messages(reader, "/grasp/tactile")
+        joint_times, joints = _messages(reader, "/grasp/joints")
+        hand_times, _, hand_p, hand_q = reader.poses("/grasp/hand_pose")
+        object_times, _, object_p, object_q = reader.poses("/grasp/object_pose")
+        _, results = _messages(reader, "/grasp/result")
+    for topic, times in (("/grasp/joints", joint_times), ("/grasp/hand_pose", hand_times),
+                         ("/grasp/object_pose", object_times)):
+        if not np.array_equal(times, tactile_times):
+            raise InputError(f"{len(times)} samples that do not match the {len(tactile)} tactile frames' times",
+                             source=path, field=topic)
+    with _malformed(path, "/grasp/result"):
+        counts = [int(result["samples"]) for result in results]
+    if sum(counts) != len(tactile):
         raise InputError("the results' sample counts do not add up to the tactile frames", source=path,
                          field="/grasp/result")
     rows, extras, start = [], {}, 0
-    for result in results:
-        grasp, count = result["grasp"], result["samples"]
-        window = slice(start, start + count)
-        frames, sample_joints = tactile[window], joints[window]
-        if any(m["grasp"] != grasp for m in frames) or any(m["grasp"] != grasp for m in sample_joints):
-            raise InputError(f"samples of grasp '{grasp}' are out of order", source=path, field="/grasp/tactile")
-        pads = {pad.name: np.array([m["pads"][pad.name] for m in frames], dtype=np.uint16) for pad in hand.PADS}
-        for pad in hand.PADS:
-            if pads[pad.name].shape[1:] != (pad.shape.rows, pad.shape.cols):
-                raise InputError(f"pad '{pad.name}' of grasp '{grasp}' has images of shape "
-                                 f"{pads[pad.name].shape[1:]}, not {(pad.shape.rows, pad.shape.cols)}",
-                                 source=path, field="/grasp/tactile")
-        columns = {"grasp": grasp, "sample": [m["sample"] for m in frames], "t": [m["t"] for m in frames]}
+    for result, count in zip(results, counts):
+        grasp, window = result["grasp"], slice(start, start + count)
+        with _malformed(path, "/grasp/tactile"):
+            frames = tactile[window]
+            if any(m["grasp"] != grasp for m in frames):
+                raise ValueError(f"samples of grasp '{grasp}' are out of order")
+            pads = {pad.name: _pad_images(pad, [m["pads"][pad.name] for m in frames]) for pad in hand.PADS}
+            columns = {"grasp": grasp, "sample": [int(m["sample"]) for m in frames],
+                       "t": [float(m["t"]) for m in frames]}
+        with _malformed(path, "/grasp/joints"):
+            if any(m["grasp"] != grasp or list(m["names"]) != list(hand.JOINTS) for m in joints[window]):
+                raise ValueError(f"joints of grasp '{grasp}' are out of order or not named {list(hand.JOINTS)}")
+            positions = np.array([m["positions"] for m in joints[window]], dtype=float).reshape(count, len(hand.JOINTS))
         for name, stack in pads.items():
             for moment, values in zip(MOMENTS, image_moments(stack).T):
                 columns[f"{name}_{moment}"] = values
-        positions = np.array([m["positions"] for m in sample_joints], dtype=float)
         for k, joint in enumerate(hand.JOINTS):
             columns[f"joint_{joint}"] = positions[:, k]
         rows.append(pd.DataFrame(columns))
         extras[grasp] = {"pads": pads, "hand": (hand_p[window], hand_q[window]),
                          "object": (object_p[window], object_q[window])}
         start += count
-    sequences = pd.DataFrame(rows[0].columns) if not rows else pd.concat(rows, ignore_index=True)
-    return sequences, _grasp_rows(results, hand_p, hand_q, object_p, object_q), extras
+    sequences = pd.concat(rows, ignore_index=True) if rows else _empty("grasp_sequences")
+    with _malformed(path, "/grasp/result"):
+        grasps = _grasp_rows(results, hand_p, hand_q, object_p, object_q) if results else _empty("grasps")
+    return sequences, grasps, extras
+
+
+def _messages(reader: RecordingReader, topic: str) -> tuple[np.ndarray, list[dict]]:
+    times, messages = [], []
+    for log_time, _, message in reader.messages(topic):
+        times.append(log_time)
+        messages.append(message)
+    return np.asarray(times, dtype=np.int64), messages
+
+
+def _pad_images(pad: hand.Pad, images: list) -> np.ndarray:
+    """(samples, rows, cols) texel counts of one pad, checked against its shape and the 12-bit range."""
+    stack = np.array(images, dtype=np.int64)
+    if stack.shape[1:] != (pad.shape.rows, pad.shape.cols):
+        raise ValueError(f"pad '{pad.name}' has images of shape {stack.shape[1:]}, not "
+                         f"{(pad.shape.rows, pad.shape.cols)}")
+    if stack.size and (stack.min() < 0 or stack.max() > 4095):
+        raise ValueError(f"pad '{pad.name}' has texels outside 0..4095")
+    return stack.astype(np.uint16)
+
+
+@contextmanager
+def _malformed(path: Path, topic: str):
+    """Turns a message's missing key or wrong kind of value into a one-line error naming the topic."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError, IndexError) as error:
+        detail = f"lacks key {error}" if isinstance(error, KeyError) else str(error)
+        raise InputError(f"malformed message: {detail}", source=path, field=topic) from None
+
+
+def _empty(table: str) -> pd.DataFrame:
+    return table_schema(table).empty_table().to_pandas()
+
+
+def _concat(frames: list[pd.DataFrame], table: str) -> pd.DataFrame:
+    """The recordings' rows of `table` in one frame (a recording may hold no grasp)."""
+    filled = [frame for frame in frames if len(frame)]
+    return pd.concat(filled, ignore_index=True) if filled else _empty(table)
 
 
 def _attempts(path: Path) -> dict:
     """The attempt counts a grasp recording's metadata holds, with its object and strategy."""
-    metadata = RecordingReader(path).metadata()
-    if "grasps" not in metadata or "attempts" not in metadata:
-        raise InputError("not a grasp recording (no 'grasps' and 'attempts' metadata)", source=path,
-                         field="metadata")
-    counts = {key: int(metadata["attempts"][key]) for key in ("attempts", "misses")}
-    return {"object": metadata["grasps"]["object"], "strategy": metadata["grasps"]["strategy"], **counts}
+    with RecordingReader(path) as reader:
+        metadata = reader.metadata()
+    with _malformed(path, "metadata"):
+        counts = {key: int(metadata["attempts"][key]) for key in ("attempts", "misses")}
+        return {"object": metadata["grasps"]["object"], "strategy": metadata["grasps"]["strategy"], **counts}
 
 
 def grasp_counts(grasps: pd.DataFrame, attempts: pd.DataFrame) -> pd.DataFrame:

@@ -10,6 +10,7 @@ sits at the centre of the bounding box.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -94,6 +95,11 @@ def _parts(name: str) -> tuple[list[Part], float, tuple[float, float, float]]:
 
 GRASP_OBJECTS = ("box", "cylinder", "sphere", "bottle", "hamburger_sauce", "cone", "shampoo", "pitcher",
                  "detergent", "coffee_pot")
+
+
+def object_label(name: str) -> str:
+    """A name fit for files, stages and grasp ids: a built-in object's name, or a mesh file's stem."""
+    return name if name in GRASP_OBJECTS else Path(name).stem
 
 
 def grasp_object(name: str, scale: float = 1.0, mass: float | None = None) -> ObjectModel:

@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from schemas.channels import GRASP_TOPICS
 from stages.common import se3
 from stages.common.mcap_io import RecordingWriter
 from stages.grasp import hand
 from stages.grasp.episode import GraspEpisode, GraspSetup, run_grasp
-from stages.grasp.objects import grasp_object
+from stages.grasp.objects import grasp_object, object_label
 from stages.grasp.physical_test import ShakeParams
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorld, GraspWorldParams
@@ -40,7 +41,8 @@ def attempt_seed(seed: int, object: str, strategy: str, shard: int, attempt: int
 def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, scales: list[float], shard: int,
                     stable: int, unstable: int, max_attempts: int, seed: int, world: dict, tactile: dict,
                     shake: dict, setup: dict) -> dict:
-    """Record `stable` stable and `unstable` unstable grasps into `episodes/grasps-OBJECT-STRATEGY-NN.mcap`.
+    """Record `stable` stable and `unstable` unstable grasps into `episodes/grasps-OBJECT-STRATEGY-NN.mcap`
+    (OBJECT: the object's name, or its mesh file's stem).
 
     Args:
         out_dir: the stage's output folder.
@@ -59,7 +61,8 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
     """
     params, pads, shaking = GraspWorldParams(**world), TactileParams(**tactile), ShakeParams(**shake)
     grasp_setup = GraspSetup(**{k: tuple(v) if isinstance(v, list) else v for k, v in setup.items()})
-    path = out_dir / "episodes" / f"grasps-{object}-{strategy}-{shard:02d}.mcap"
+    label = object_label(object)
+    path = out_dir / "episodes" / f"grasps-{label}-{strategy}-{shard:02d}.mcap"
     path.parent.mkdir(parents=True, exist_ok=True)
     wanted = {True: stable, False: unstable}
     counts = {"attempts": 0, "misses": 0, "stable": 0, "unstable": 0}
@@ -69,6 +72,8 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
             rec.metadata("grasps", {"object": object, "strategy": strategy, "shard": str(shard), "seed": str(seed),
                                     "scales": json.dumps(list(scales)), "world": json.dumps(asdict(params)),
                                     "tactile": json.dumps(asdict(pads)), "shake": json.dumps(asdict(shaking))})
+            for topic in sorted(GRASP_TOPICS):  # a shard that records nothing still has the channels
+                rec.declare(topic)
             recorded = 0
             for attempt in range(max_attempts):
                 if not any(wanted.values()):
@@ -86,7 +91,7 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
                     continue
                 wanted[episode.outcome.stable] -= 1
                 counts["stable" if episode.outcome.stable else "unstable"] += 1
-                grasp_id = f"{object}-{strategy}-{shard:02d}-{attempt:05d}"
+                grasp_id = f"{label}-{strategy}-{shard:02d}-{attempt:05d}"
                 _record(rec, recorded * GRASP_WINDOW_NS, grasp_id, object, scale, episode)
                 recorded += 1
             rec.metadata("attempts", {key: str(value) for key, value in counts.items()})

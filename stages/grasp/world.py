@@ -90,7 +90,14 @@ class GraspWorld:
             pybullet.changeDynamics(self.hand, link, lateralFriction=params.finger_friction, frictionAnchor=1, **self._p)
         self._wrist = pybullet.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
                                                 [0, 0, 1], **self._p)
-        self._rotation = 0.0
+        self._start = pybullet.saveState(**self._p)
+
+    def reset(self) -> None:
+        """Back to the scene as built: hand open above the table, object as placed, nothing moving,
+        no contact remembered; so a grasp does not depend on the grasps before it."""
+        pybullet.restoreState(self._start, **self._p)
+        self.preshape(0.0, 0.0, 0.0)
+        self.hold_hand(self.hand_pose())
 
     def close(self) -> None:
         pybullet.disconnect(**self._p)
@@ -118,10 +125,10 @@ class GraspWorld:
         """(3,) the object's true centre of mass in the world, m."""
         return np.array(pybullet.getBasePositionAndOrientation(self.object, **self._p)[0])
 
-    def hand_touches(self, what: str, margin: float = 0.0) -> bool:
-        """Whether any part of the hand is within `margin` (m) of the object or the table."""
+    def hand_touches(self, what: str) -> bool:
+        """Whether any part of the hand touches (or overlaps) the object or the table."""
         body = {"object": self.object, "table": self.table}[what]
-        return bool(pybullet.getClosestPoints(self.hand, body, margin, **self._p))
+        return bool(pybullet.getClosestPoints(self.hand, body, 0.0, **self._p))
 
     def place_hand(self, T_world_hand: np.ndarray) -> None:
         """Put the palm at a pose at once (no motion through the scene) and hold it there."""
@@ -142,7 +149,6 @@ class GraspWorld:
 
     def preshape(self, rotation: float, proximal: float, distal: float) -> None:
         """Set the 7th joint and every finger's proximal and distal joints (rad), and hold them."""
-        self._rotation = rotation
         targets = {"finger1_rotation": rotation, "finger3_rotation": rotation}
         for finger in hand.FINGERS:
             targets[f"{finger}_proximal"], targets[f"{finger}_distal"] = proximal, distal

@@ -12,10 +12,11 @@ from pipeline import config as configlib
 from pipeline.configs import DemoConfig
 from pipeline.engine import run_flow
 from pipeline.flows.demo import TRACK_ID
-from schemas.channels import PUSH_REQUIRED_TOPICS
+from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
-SMALL = ["trials=4", "batch_size=2", "n_points=50"]
+SMALL = ["trials=4", "batch_size=2", "n_points=50", "grasp.per_class=1"]
+GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps"}
 PREDICTORS = DemoConfig().predictors
 
 
@@ -39,7 +40,9 @@ def test_run_folder_has_every_part(first_run):
                  "tables/push_steps.parquet", "tables/trials.parquet", "tables/push_results.parquet", "tables/push_summary.parquet",
                  "tables/prediction_errors.parquet", "figures/errors.png", "rerun/extract.rrd",
                  "rerun/evaluate-multi_expert.rrd", "rerun/evaluate-static.rrd", "episodes/track-batch-0002.mcap",
-                 "tables/track_summary.parquet", "tables/track_poses.parquet", "rerun/track-demo.rrd"):
+                 "tables/track_summary.parquet", "tables/track_poses.parquet", "rerun/track-demo.rrd",
+                 "episodes/grasps-cylinder-side-00.mcap", "tables/grasps.parquet", "tables/grasp_sequences.parquet",
+                 "rerun/grasps.rrd"):
         assert (first_run / part).is_file(), part
     assert {path.name for path in (first_run / "models").iterdir()} == {
         f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")}
@@ -56,6 +59,8 @@ def test_run_folder_has_every_part(first_run):
     static = results.set_index("predictor").loc["static"]
     assert 0.8 < static["E_av_norm"] < 1.2
     assert "| static |" in (first_run / "report.md").read_text()
+    grasps = pd.read_parquet(first_run / "tables" / "grasps.parquet")
+    assert len(grasps) == 2 and grasps["stable"].sum() == 1 and "| cylinder | side |" in (first_run / "report.md").read_text()
 
 
 def test_second_run_is_all_cache_hits_and_cheap(first_run, tmp_path):
@@ -78,13 +83,14 @@ def test_a_changed_value_recomputes_its_stage_and_downstream_only(first_run, tmp
     assert recomputed == ["evaluate"] + sorted(f"predict[{name}@4]" for name in PREDICTORS)
     assert {name for name, hit in hits.items() if hit} == \
            {"simulate[0]", "simulate[1]", "simulate[track:2]", "extract", "track[demo]", "track-summary"} | \
-           {f"model[{name}]" for name in PREDICTORS}
+           {f"model[{name}]" for name in PREDICTORS} | GRASP_STAGES
 
 
-def test_a_changed_world_recomputes_everything(first_run, tmp_path):
+def test_a_changed_push_world_recomputes_everything_but_the_grasps(first_run, tmp_path):
     changed = tmp_path / "world"
     run_flow("demo", demo_config("world.ground_friction=0.5"), changed, show_progress=False)
-    assert not any(stage["cache_hit"] for stage in manifest(changed)["stages"].values())
+    hits = {name: stage["cache_hit"] for name, stage in manifest(changed)["stages"].items()}
+    assert {name for name, hit in hits.items() if hit} == GRASP_STAGES
 
 
 def test_reprocessing_from_recordings_skips_simulation(first_run, tmp_path):
@@ -93,7 +99,7 @@ def test_reprocessing_from_recordings_skips_simulation(first_run, tmp_path):
     stages = manifest(again)["stages"]
     assert not any(name.startswith("simulate") for name in stages) and "evaluate" in stages
     # Same recordings by content, so extraction is a cache hit even from another folder.
-    assert stages["extract"]["cache_hit"]
+    assert stages["extract"]["cache_hit"] and stages["extract-grasps"]["cache_hit"]
 
 
 def test_dask_runner_gives_the_same_tables(first_run, tmp_path, monkeypatch):
@@ -117,13 +123,14 @@ def test_every_mcap_passes_rerun_check_and_the_plain_reader(first_run):
     rerun = str(rerun_executable())
     subprocess.run([rerun, "analytics", "disable"], capture_output=True)
     for path in sorted((first_run / "episodes").glob("*.mcap")):
+        required = GRASP_TOPICS if path.name.startswith("grasps-") else PUSH_REQUIRED_TOPICS
         check = subprocess.run([rerun, "mcap", "check", str(path)], capture_output=True, text=True)
         assert check.returncode == 0, check.stdout + check.stderr
         with open(path, "rb") as handle:
             reader = make_reader(handle)
             summary = reader.get_summary()
             topics = {channel.topic: summary.schemas[channel.schema_id] for channel in summary.channels.values()}
-            assert PUSH_REQUIRED_TOPICS <= set(topics)
+            assert required <= set(topics)
             assert all(schema.name and schema.data for schema in topics.values())
             seen = {channel.topic for _, channel, _ in reader.iter_messages()}
-        assert PUSH_REQUIRED_TOPICS <= seen
+        assert required <= seen

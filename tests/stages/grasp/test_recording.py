@@ -16,7 +16,7 @@ from stages.grasp.hand import PADS
 from stages.grasp.moments import MOMENTS, image_moments
 from stages.grasp.simulate import simulate_grasps
 
-SETTINGS = dict(object="cylinder", strategy="side", scales=[1.0], shard=0, stable=1, unstable=1, max_attempts=30,
+SETTINGS = dict(object="cylinder", strategy="side", scales=[0.75, 1.0, 1.25], shard=0, stable=1, unstable=1, max_attempts=40,
                 world={}, tactile={}, shake={}, setup={})
 
 
@@ -84,3 +84,33 @@ def test_rerun_mcap_check_accepts_a_grasp_recording(recording):
     rerun = Path(sys.executable).parent / "rerun"
     result = subprocess.run([rerun, "mcap", "check", recording], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_a_shard_that_records_nothing_still_has_the_channels_and_extracts(recording, tmp_path):
+    counts = simulate_grasps(tmp_path / "empty", {}, seed=0, **{**SETTINGS, "max_attempts": 0})
+    assert counts == {"attempts": 0, "misses": 0, "stable": 0, "unstable": 0}
+    empty = tmp_path / "empty" / "episodes" / "grasps-cylinder-side-00.mcap"
+    sequences, grasps, _ = read_grasp_recording(empty)
+    assert len(sequences) == len(grasps) == 0
+    assert extract_grasps(tmp_path / "out", {"episodes": [empty, recording]})["grasps"] == 2
+    only_empty = extract_grasps(tmp_path / "none", {"episodes": [empty]})
+    assert only_empty["grasps"] == 0
+    assert pd.read_parquet(tmp_path / "none" / "tables" / "grasp_counts.parquet")["grasps"].tolist() == [0]
+
+
+def test_malformed_messages_are_one_line_errors_naming_the_topic(recording, tmp_path):
+    broken = tmp_path / "grasps-broken.mcap"
+    with RecordingReader(recording) as reader, RecordingWriter(broken) as rec:
+        for topic in sorted(GRASP_TOPICS):
+            for log_time, sequence, message in reader.messages(topic):
+                if topic == "/grasp/joints":
+                    rec.json(topic, log_time, sequence, {**message, "names": list(reversed(message["names"]))})
+                elif topic in ("/grasp/hand_pose", "/grasp/object_pose"):
+                    rec.pose(topic, log_time, sequence, [message.pose.position.x, message.pose.position.y,
+                                                        message.pose.position.z],
+                             [message.pose.orientation.x, message.pose.orientation.y,
+                              message.pose.orientation.z, message.pose.orientation.w])
+                else:
+                    rec.json(topic, log_time, sequence, message)
+    with pytest.raises(InputError, match="field '/grasp/joints': malformed message: joints of grasp"):
+        read_grasp_recording(broken)
