@@ -31,6 +31,7 @@ from stages.grasp.physical_test import LEVELS
 
 TEXEL_PIXELS = 8  # each texel as an 8 × 8 block in the viewer
 ROW_SPACING = 0.5  # m between the grasps shown side by side
+GAP_BGR = (90, 90, 90)  # between the pads in the tactile picture
 
 
 def extract_grasps(out_dir: Path, inputs: dict, *, rerun_grasps: int = 2, blueprint: dict | None = None) -> dict:
@@ -261,17 +262,18 @@ def _log_grasp(rec: Recording, kinematics: HandKinematics, slot: int, grasp: pd.
 def tactile_mosaic(images: dict[str, np.ndarray]) -> np.ndarray:
     """The six pads as one colour-mapped BGR picture: a column per finger, the distal pad above the
     proximal one (as they sit on an upright finger), each texel a block of pixels, 12-bit counts
-    mapped onto the colour scale."""
-    gap = TEXEL_PIXELS
+    mapped onto the colour scale, grey between the pads."""
     columns = []
     for finger in hand.FINGERS:
-        distal = np.flipud(images[f"{finger}_distal"])  # rows run from the joint: the fingertip on top
-        proximal = np.flipud(images[f"{finger}_proximal"])
-        spacer = np.zeros((1, proximal.shape[1]), dtype=proximal.dtype)
-        columns.append(np.vstack([distal, spacer, proximal]))
-    height = max(c.shape[0] for c in columns)
-    spacer = np.zeros((height, 1), dtype=columns[0].dtype)
+        distal = np.flipud(images[f"{finger}_distal"]).astype(float)  # rows run from the joint: tip on top
+        proximal = np.flipud(images[f"{finger}_proximal"]).astype(float)
+        columns.append(np.vstack([distal, np.full((1, proximal.shape[1]), np.nan), proximal]))
+    height = max(len(column) for column in columns)
+    columns = [np.vstack([c, np.full((height - len(c), c.shape[1]), np.nan)]) for c in columns]
+    spacer = np.full((height, 1), np.nan)
     texels = np.hstack([part for column in columns for part in (column, spacer)][:-1])
-    scaled = cv2.convertScaleAbs(texels, alpha=255.0 / 4095.0)
-    big = cv2.resize(scaled, None, fx=gap, fy=gap, interpolation=cv2.INTER_NEAREST)
-    return cv2.applyColorMap(big, cv2.COLORMAP_INFERNO)
+    gaps = np.isnan(texels)
+    scaled = cv2.convertScaleAbs(np.nan_to_num(texels), alpha=255.0 / 4095.0)
+    picture = cv2.applyColorMap(scaled, cv2.COLORMAP_INFERNO)
+    picture[gaps] = GAP_BGR
+    return cv2.resize(picture, None, fx=TEXEL_PIXELS, fy=TEXEL_PIXELS, interpolation=cv2.INTER_NEAREST)
