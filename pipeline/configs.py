@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.errors import InputError
-from stages.grasp.episode import GraspSetup
+from stages.grasp.episode import PLACEMENTS, GraspSetup
 from stages.grasp.objects import grasp_object
 from stages.grasp.physical_test import ShakeParams
 from stages.grasp.simulate import GRASP_WINDOW_NS
@@ -275,6 +275,10 @@ class GraspSimConfig:
         for key, values in (("objects", self.objects), ("strategies", self.strategies)):
             if len(set(values)) < len(values):
                 raise InputError("lists one twice", source="config", field=key)
+        unknown = [name for name in self.setup.placements if name not in PLACEMENTS]
+        if unknown or not self.setup.placements:
+            raise InputError(f"needs placements among {', '.join(PLACEMENTS)}", source="config",
+                             field="setup.placements")
         low, high = self.setup.standoff
         if not 0 <= low <= high:
             raise InputError("needs 0 <= low <= high (m)", source="config", field="setup.standoff")

@@ -285,6 +285,7 @@ GRASPS = table(
         field("grasp", pa.string(), "", "grasp id"),
         field("object", pa.string(), "", "object name"),
         field("scale", pa.float64(), "1", "object scale (1: nominal size)"),
+        field("placement", pa.string(), "", "how the object rested: standing or lying"),
         field("strategy", pa.string(), "", "grasp strategy: spherical, side, top or box"),
         field("preshape", pa.string(), "", "preshape: parallel (7th joint 0°), ball (60°) or opposed (90°)"),
         field("preshape_rotation", pa.float64(), "rad", "7th joint of the preshape"),

@@ -10,16 +10,20 @@ contacts at the static state its analytic qualities.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.errors import InputError
 from stages.common import se3
 from stages.grasp.physical_test import GraspOutcome, ShakeParams, physical_test
 from stages.grasp.quality import grasp_qualities
 from stages.grasp.strategies import GraspPlan, offset_pose, plan_grasp
 from stages.grasp.world import GraspWorld, Sample
+from stages.push.objects import ObjectModel
 
+PLACEMENTS = ("standing", "lying")
 APPROACH_STEP = 0.004  # m per step of the guarded move
 APPROACH_CLEARANCE = 0.2  # m: the guarded move starts this far beyond the object's bounding sphere
 
@@ -28,6 +32,7 @@ APPROACH_CLEARANCE = 0.2  # m: the guarded move starts this far beyond the objec
 class GraspSetup:
     """How the hand is placed and how far the object stands from its nominal pose."""
 
+    placements: tuple[str, ...] = ("standing",)  # how the object rests: standing, lying; drawn per grasp
     standoff: tuple[float, float] = (0.0, 0.03)  # m backed off after the first touch, drawn uniformly
     position_sd: float = 0.02  # m: the object's offset from its nominal pose on the table
     yaw_sd_deg: float = 5.0
@@ -40,6 +45,7 @@ class GraspEpisode:
     its labels."""
 
     plan: GraspPlan
+    placement: str  # standing or lying
     standoff: float  # m
     T_world_object: np.ndarray  # at the static state
     T_world_hand: np.ndarray  # at the static state
@@ -63,7 +69,8 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
     """
     world.reset()
     model = world.model
-    T_nominal = se3.from_euler6([0.0, 0.0, 0.0, 0.0, 0.0, model.rest_height()])
+    placement = setup.placements[0] if len(setup.placements) == 1 else str(rng.choice(setup.placements))
+    T_nominal = resting_pose(model, placement)
     plan = plan_grasp(strategy, T_nominal, model.half_extents(), rng)
     standoff = float(rng.uniform(*setup.standoff))
     world.place_object(offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg))
@@ -81,7 +88,19 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
     qualities = grasp_qualities(points, normals, world.centre_of_mass(), world.params.finger_friction)
     T_object, T_hand = world.object_pose(), world.hand_pose()
     outcome = physical_test(world, shake)
-    return GraspEpisode(plan, standoff, T_object, T_hand, samples, outcome, qualities)
+    return GraspEpisode(plan, placement, standoff, T_object, T_hand, samples, outcome, qualities)
+
+
+def resting_pose(model: ObjectModel, placement: str) -> np.ndarray:
+    """The object's pose at the table's centre: `standing` in its canonical pose, or `lying` on its
+    side (turned by 90° about its x axis), its lowest point on the table."""
+    if placement not in PLACEMENTS:
+        raise InputError(f"unknown placement '{placement}' (known: {', '.join(PLACEMENTS)})", source="config",
+                         field="setup.placements")
+    T = se3.from_euler6([math.pi / 2 if placement == "lying" else 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    vertices, _ = model.mesh()
+    T[2, 3] = -se3.transform_points(T, vertices)[:, 2].min()
+    return T
 
 
 def guarded_approach(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standoff: float) -> np.ndarray | None:

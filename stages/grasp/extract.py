@@ -203,7 +203,8 @@ def _grasp_rows(results: list[dict], hand_p, hand_q, object_p, object_q) -> pd.D
     rows, last = [], -1
     for result in results:
         last += result["samples"]
-        row = {key: result[key] for key in ("grasp", "object", "scale", "strategy", "preshape", "approach_angle",
+        row = {key: result[key] for key in ("grasp", "object", "scale", "placement", "strategy", "preshape",
+                                            "approach_angle",
                                             "standoff", "samples", "level", "stable", "epsilon_force",
                                             "epsilon_torque")}
         row.update(zip(("preshape_rotation", "preshape_proximal", "preshape_distal"), result["preshape_joints"]))

@@ -59,7 +59,8 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
     Returns:
         Counts for the manifest: attempts, misses, recorded stable and unstable grasps.
     """
-    params, pads, shaking = GraspWorldParams(**world), TactileParams(**tactile), ShakeParams(**shake)
+    params = GraspWorldParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in world.items()})
+    pads, shaking = TactileParams(**tactile), ShakeParams(**shake)
     grasp_setup = GraspSetup(**{k: tuple(v) if isinstance(v, list) else v for k, v in setup.items()})
     label = object_label(object)
     path = out_dir / "episodes" / f"grasps-{label}-{strategy}-{shard:02d}.mcap"
@@ -119,7 +120,8 @@ def _record(rec: RecordingWriter, t0: int, grasp_id: str, object: str, scale: fl
         return float(value) if np.isfinite(value) else None
 
     rec.json("/grasp/result", t_ns, len(episode.samples), {
-        "grasp": grasp_id, "object": object, "scale": scale, "strategy": plan.strategy, "preshape": plan.preshape,
+        "grasp": grasp_id, "object": object, "scale": scale, "placement": episode.placement,
+        "strategy": plan.strategy, "preshape": plan.preshape,
         "preshape_joints": [plan.rotation, plan.proximal, plan.distal], "approach": plan.approach,
         "approach_angle": plan.angle_to_gravity(), "standoff": episode.standoff,
         "object_hand_position": position, "object_hand_quat": quat, "level": outcome.level,

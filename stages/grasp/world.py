@@ -29,6 +29,9 @@ class GraspWorldParams:
 
     finger_friction: float = 0.8  # rubber pads on plastic
     table_friction: float = 0.5
+    object_friction: float = 1.0  # combined with the other body's by product
+    object_mass_scale: float = 1.0  # the object's true mass, × its model's
+    object_com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, object frame: its true centre of mass
     close_speed: float = 0.6  # rad/s of every finger joint while closing
     max_torque: float = hand.MAX_TORQUE  # N·m
     wrist_force: float = 2000.0  # N: how hard the wrist holds its pose
@@ -57,15 +60,13 @@ class GraspWorld:
 
     Args:
         model: the object.
-        params: the world's physics and closing behaviour.
+        params: the world's physics (the object's true mass, friction and centre of mass, which
+            a model of it need not know) and closing behaviour.
         tactile: the pads' sensor model.
-        mass_scale, com_offset: the object's true mass (× its model's) and centre-of-mass offset
-            (m, object frame), which a model of it need not know.
     """
 
     def __init__(self, model: ObjectModel, params: GraspWorldParams = GraspWorldParams(),
-                 tactile: TactileParams = TactileParams(), mass_scale: float = 1.0,
-                 com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)):
+                 tactile: TactileParams = TactileParams()):
         self.model, self.params, self.tactile_params = model, params, tactile
         self.client = pybullet.connect(pybullet.DIRECT)
         self._p = dict(physicsClientId=self.client)
@@ -76,9 +77,10 @@ class GraspWorld:
                                               **self._p)
         pybullet.changeDynamics(self.table, -1, lateralFriction=params.table_friction, **self._p)
         collision, _ = object_shapes(self.client, model.parts)
-        self.object = pybullet.createMultiBody(model.mass * mass_scale, collision, -1,
-                                               baseInertialFramePosition=list(com_offset), **self._p)
-        pybullet.changeDynamics(self.object, -1, lateralFriction=1.0, spinningFriction=0.002, frictionAnchor=1, **self._p)
+        self.object = pybullet.createMultiBody(model.mass * params.object_mass_scale, collision, -1,
+                                               baseInertialFramePosition=list(params.object_com_offset), **self._p)
+        pybullet.changeDynamics(self.object, -1, lateralFriction=params.object_friction, spinningFriction=0.002,
+                                frictionAnchor=1, **self._p)
         inertial = pybullet.getDynamicsInfo(self.object, -1, **self._p)
         self._T_object_inertial = se3.from_pos_quat(np.array(inertial[3]), np.array(inertial[4]))
         self.hand = pybullet.loadURDF(str(hand.URDF_PATH), basePosition=[0, 0, 1], **self._p)

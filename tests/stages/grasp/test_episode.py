@@ -1,12 +1,15 @@
 import math
 
 import numpy as np
+import pytest
 
+from schemas.errors import InputError
 from stages.common import se3
-from stages.grasp.episode import APPROACH_STEP, guarded_approach, run_grasp
+from stages.common.bullet import pybullet
+from stages.grasp.episode import APPROACH_STEP, guarded_approach, resting_pose, run_grasp
 from stages.grasp.objects import grasp_object
 from stages.grasp.strategies import GraspPlan
-from stages.grasp.world import GraspWorld
+from stages.grasp.world import GraspWorld, GraspWorldParams
 
 CYLINDER = grasp_object("cylinder")
 
@@ -38,3 +41,22 @@ def test_a_grasp_records_its_sequence_from_the_first_contact_and_its_labels():
     assert episode.qualities["epsilon_force"] >= 0.0
     assert abs(episode.plan.angle_to_gravity() - math.pi / 2) <= math.radians(20) + 1e-9
     np.testing.assert_allclose(episode.T_object_hand, se3.relative(episode.T_world_object, episode.T_world_hand))
+
+
+def test_an_object_lies_on_its_side_with_its_lowest_point_on_the_table():
+    bottle = grasp_object("bottle")
+    standing, lying = resting_pose(bottle, "standing"), resting_pose(bottle, "lying")
+    vertices, _ = bottle.mesh()
+    for T in (standing, lying):
+        assert se3.transform_points(T, vertices)[:, 2].min() == pytest.approx(0.0, abs=1e-12)
+    assert abs(lying[:3, 2] @ [0, 0, 1]) < 1e-12  # the bottle's axis lies flat
+    assert lying[2, 3] < standing[2, 3]
+    with pytest.raises(InputError, match="setup.placements"):
+        resting_pose(bottle, "hanging")
+
+
+def test_the_worlds_object_has_the_configured_mass_and_friction():
+    params = GraspWorldParams(object_friction=0.3, object_mass_scale=2.0)
+    with GraspWorld(CYLINDER, params) as world:
+        info = pybullet.getDynamicsInfo(world.object, -1, physicsClientId=world.client)
+    assert info[0] == pytest.approx(2.0 * CYLINDER.mass) and info[1] == pytest.approx(0.3)
