@@ -1,0 +1,89 @@
+"""The stability classifiers' inputs (TRO paper, Section III-A), from the `grasp_sequences` and
+`grasps` tables.
+
+An observation x_t is the six image moments of each of the six pads, optionally followed by the
+seven joint angles: 36 or 43 numbers. One-shot classifiers see the observation at the static
+state (the grasp's last sample); temporal ones see the whole sequence from the first contact.
+Normalisation is the classifiers' own business (fitted on the training fold), not done here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from schemas.errors import InputError
+from stages.grasp.hand import JOINTS, PADS
+from stages.grasp.moments import MOMENTS
+
+MOMENT_COLUMNS = tuple(f"{pad.name}_{moment}" for pad in PADS for moment in MOMENTS)
+JOINT_COLUMNS = tuple(f"joint_{joint}" for joint in JOINTS)
+FEATURES = {"tactile": MOMENT_COLUMNS, "tactile+joints": MOMENT_COLUMNS + JOINT_COLUMNS}
+"""Feature set name → the `grasp_sequences` columns it takes, in order."""
+
+GRASP_COLUMNS = ("grasp", "object", "strategy", "stable")
+
+
+@dataclass(frozen=True)
+class GraspData:
+    """Labelled grasps with their sequences, one entry per grasp in the `grasps` table's order."""
+
+    grasps: pd.DataFrame  # the `grasps` table's rows
+    sequences: list[np.ndarray]  # per grasp, (T_i, 43): moments then joints, samples in time order
+
+    @property
+    def labels(self) -> np.ndarray:
+        """(N,) 1 for stable, 0 for unstable."""
+        return self.grasps["stable"].to_numpy().astype(int)
+
+    def final(self, features: str = "tactile+joints") -> np.ndarray:
+        """(N, d) the observation at each grasp's static state (its last sample)."""
+        columns = _columns(features)
+        return np.stack([sequence[-1, columns] for sequence in self.sequences])
+
+    def series(self, features: str = "tactile+joints") -> list[np.ndarray]:
+        """Per grasp, its (T_i, d) observations from the first contact on."""
+        columns = _columns(features)
+        return [sequence[:, columns] for sequence in self.sequences]
+
+    def subset(self, mask: np.ndarray) -> GraspData:
+        """The grasps where `mask` is true, in order."""
+        mask = np.asarray(mask, dtype=bool)
+        return GraspData(self.grasps[mask].reset_index(drop=True),
+                         [sequence for sequence, keep in zip(self.sequences, mask) if keep])
+
+
+def grasp_data(sequences: pd.DataFrame, grasps: pd.DataFrame, source: str = "tables") -> GraspData:
+    """Joins the two tables into labelled sequences.
+
+    Raises:
+        InputError: naming `source` and the column, if a table lacks a label, a pad's moment or a
+            joint; or naming the grasp, if it has no samples.
+    """
+    for table, frame, needed in (("grasps", grasps, GRASP_COLUMNS),
+                                 ("grasp_sequences", sequences, ("grasp", "sample", *FEATURES["tactile+joints"]))):
+        missing = [column for column in needed if column not in frame.columns]
+        if missing:
+            raise InputError(f"the {table} table lacks column '{missing[0]}'", source=source, field=missing[0])
+    if grasps["stable"].isna().any():
+        raise InputError("a grasp has no label", source=source, field="stable")
+    ordered = sequences.sort_values(["grasp", "sample"], kind="stable")
+    values = ordered[list(FEATURES["tactile+joints"])].to_numpy(dtype=float)
+    groups = ordered.groupby("grasp", sort=False).indices
+    series = []
+    for grasp in grasps["grasp"]:
+        if grasp not in groups:
+            raise InputError(f"grasp '{grasp}' has no samples (a sequence of zero length)", source=source,
+                             field="grasp_sequences")
+        series.append(values[groups[grasp]])
+    return GraspData(grasps.reset_index(drop=True), series)
+
+
+def _columns(features: str) -> list[int]:
+    if features not in FEATURES:
+        raise InputError(f"unknown feature set '{features}' (known: {', '.join(FEATURES)})", source="config",
+                         field="features")
+    every = FEATURES["tactile+joints"]
+    return [every.index(column) for column in FEATURES[features]]

@@ -1,0 +1,147 @@
+"""Temporal stability classifier (TRO paper, Section III-C): a pair of HMMs, one fitted on stable
+and one on unstable grasp sequences; a sequence is judged by the log-likelihood ratio.
+
+Each HMM is hmmlearn's `GMMHMM` with diagonal covariances, `n_states` states of `n_mix` Gaussians,
+trained by Baum–Welch (tolerance 1e-4, at most 10 iterations). Ergodic models start from k-means
+clusters of the observations (k = states); left-to-right models from equal temporal segments of
+each sequence; in both, each state's mixture is first fitted by EM (scikit-learn's
+`GaussianMixture`) on its share. Left-to-right transitions start upper-bidiagonal, so the zeros
+stay zero through Baum–Welch. Observations are z-normalised, then the moments and the joints are
+reduced by PCA to 99 % of their variance each (ICRA paper, Section IV-C), all fitted on the
+training sequences. The initialisation and the pairing are written here because hmmlearn offers
+neither.
+
+Sequences are passed as a list of ``(T_i, d)`` arrays, so the estimator follows scikit-learn's
+API (``fit``, ``predict``, ``predict_proba``, ``decision_function``, ``get_params``) but not its
+2-D input checks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from hmmlearn.hmm import GMMHMM
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.cluster import KMeans
+from sklearn.decomposition import PCA
+from sklearn.mixture import GaussianMixture
+from sklearn.preprocessing import StandardScaler
+
+TOPOLOGIES = ("left_to_right", "ergodic")
+
+
+class HMMPairClassifier(ClassifierMixin, BaseEstimator):
+    """Stable/unstable HMM pair over grasp sequences.
+
+    Args:
+        topology: ``"left_to_right"`` or ``"ergodic"``.
+        n_states: hidden states per model.
+        n_mix: Gaussians per state.
+        tol, n_iter: Baum–Welch convergence (log-likelihood gain) and iteration limit.
+        n_moments: how many leading columns are tactile moments (the rest are joints), each part
+            reduced by PCA of its own; 0 for one PCA over all columns.
+        variance: share of the variance each PCA keeps.
+        threshold: a sequence is stable when its log-likelihood ratio exceeds this.
+        random_state: seed of k-means and the mixtures' EM.
+    """
+
+    def __init__(self, topology: str = "left_to_right", n_states: int = 3, n_mix: int = 2, tol: float = 1e-4,
+                 n_iter: int = 10, n_moments: int = 36, variance: float = 0.99, threshold: float = 0.0,
+                 random_state: int = 0):
+        self.topology = topology
+        self.n_states = n_states
+        self.n_mix = n_mix
+        self.tol = tol
+        self.n_iter = n_iter
+        self.n_moments = n_moments
+        self.variance = variance
+        self.threshold = threshold
+        self.random_state = random_state
+
+    def fit(self, X: Sequence[np.ndarray], y: Sequence[int]) -> HMMPairClassifier:
+        """Fit the reduction on all sequences, then one HMM per class on its own."""
+        if self.topology not in TOPOLOGIES:
+            raise ValueError(f"topology must be one of {TOPOLOGIES}, got {self.topology!r}")
+        sequences, y = _check_sequences(X), np.asarray(y)
+        if len(sequences) != len(y):
+            raise ValueError(f"{len(sequences)} sequences but {len(y)} labels")
+        self.classes_ = np.unique(y)
+        if len(self.classes_) != 2:
+            raise ValueError(f"needs sequences of two classes, got {self.classes_.tolist()}")
+        short = min(len(s) for s in sequences)
+        if short < self.n_states:
+            raise ValueError(f"a sequence has {short} samples, fewer than the {self.n_states} states")
+        self._fit_reduction(np.concatenate(sequences))
+        reduced = [self._reduce(s) for s in sequences]
+        self.models_ = [self._fit_model([s for s, label in zip(reduced, y) if label == c]) for c in self.classes_]
+        counts = np.array([np.sum(y == c) for c in self.classes_], dtype=float)
+        self.log_prior_ratio_ = float(np.log(counts[1] / counts[0]))
+        return self
+
+    def decision_function(self, X: Sequence[np.ndarray]) -> np.ndarray:
+        """(N,) log-likelihood ratio log p(o | classes_[1]) − log p(o | classes_[0]) per sequence."""
+        reduced = [self._reduce(s) for s in _check_sequences(X)]
+        return np.array([self.models_[1].score(s) - self.models_[0].score(s) for s in reduced])
+
+    def predict(self, X: Sequence[np.ndarray]) -> np.ndarray:
+        return self.classes_[(self.decision_function(X) > self.threshold).astype(int)]
+
+    def predict_proba(self, X: Sequence[np.ndarray]) -> np.ndarray:
+        """(N, 2) class probabilities by Bayes' rule from the two likelihoods and the training priors."""
+        stable = 1.0 / (1.0 + np.exp(-np.clip(self.decision_function(X) + self.log_prior_ratio_, -500, 500)))
+        return np.column_stack([1.0 - stable, stable])
+
+    # --- internals ---------------------------------------------------------------------------
+
+    def _fit_reduction(self, observations: np.ndarray) -> None:
+        self.scaler_ = StandardScaler().fit(observations)
+        scaled = self.scaler_.transform(observations)
+        split = self.n_moments if 0 < self.n_moments < scaled.shape[1] else scaled.shape[1]
+        self.parts_ = [slice(0, split)] + ([slice(split, scaled.shape[1])] if split < scaled.shape[1] else [])
+        self.pcas_ = [PCA(n_components=self.variance, svd_solver="full").fit(scaled[:, part]) for part in self.parts_]
+
+    def _reduce(self, sequence: np.ndarray) -> np.ndarray:
+        scaled = self.scaler_.transform(sequence)
+        return np.hstack([pca.transform(scaled[:, part]) for pca, part in zip(self.pcas_, self.parts_)])
+
+    def _fit_model(self, sequences: list[np.ndarray]) -> GMMHMM:
+        observations = np.concatenate(sequences)
+        if self.topology == "ergodic":
+            states = KMeans(self.n_states, n_init=4, random_state=self.random_state).fit_predict(observations)
+            transmat = np.full((self.n_states, self.n_states), 1.0 / self.n_states)
+        else:
+            states = np.concatenate([np.repeat(np.arange(self.n_states), [len(p) for p in
+                                     np.array_split(np.arange(len(s)), self.n_states)]) for s in sequences])
+            transmat = np.eye(self.n_states) * 0.5 + np.eye(self.n_states, k=1) * 0.5
+            transmat[-1, -1] = 1.0
+        startprob = np.full(self.n_states, 1.0 / self.n_states) if self.topology == "ergodic" else \
+            np.eye(self.n_states)[0]
+        model = GMMHMM(n_components=self.n_states, n_mix=self.n_mix, covariance_type="diag", tol=self.tol,
+                       n_iter=self.n_iter, init_params="", params="stmcw", random_state=self.random_state)
+        d = observations.shape[1]
+        model.means_ = np.empty((self.n_states, self.n_mix, d))
+        model.covars_ = np.empty((self.n_states, self.n_mix, d))
+        model.weights_ = np.empty((self.n_states, self.n_mix))
+        for state in range(self.n_states):
+            share = observations[states == state]
+            if len(share) < self.n_mix:  # an empty cluster: start it from all observations
+                share = observations
+            mixture = GaussianMixture(self.n_mix, covariance_type="diag", reg_covar=1e-3,
+                                      random_state=self.random_state).fit(share)
+            model.means_[state], model.covars_[state], model.weights_[state] = (
+                mixture.means_, mixture.covariances_, mixture.weights_)
+        model.startprob_, model.transmat_ = startprob, transmat
+        return model.fit(observations, [len(s) for s in sequences])
+
+
+def _check_sequences(X: Sequence[np.ndarray]) -> list[np.ndarray]:
+    sequences = [np.asarray(s, dtype=float) for s in X]
+    if not sequences:
+        raise ValueError("no sequences")
+    widths = {s.shape[1] if s.ndim == 2 else None for s in sequences}
+    if None in widths or len(widths) != 1:
+        raise ValueError("every sequence must be a (T, d) array with the same d")
+    if min(len(s) for s in sequences) == 0:
+        raise ValueError("a sequence has no samples")
+    return sequences

@@ -1,0 +1,109 @@
+"""Stability classifiers: scikit-learn conformance, and separating classes they should separate."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from sklearn.calibration import CalibratedClassifierCV
+from sklearn.model_selection import cross_val_score
+from sklearn.utils.estimator_checks import check_estimator
+
+from schemas.errors import InputError
+from stages.grasp.features import FEATURES, grasp_data
+from stages.grasp.hmm import HMMPairClassifier
+from stages.grasp.oneshot import ONE_SHOT
+
+
+# Weighted boosting is not the same as repeated samples, a check scikit-learn's own AdaBoost fails.
+EXPECTED_FAILURES = {check: "sample weights are not repetitions for boosting" for check in
+                     ("check_sample_weight_equivalence_on_dense_data", "check_sample_weight_equivalence_on_sparse_data")}
+
+
+def classifier_of(pipeline):
+    """The pipeline's classifier; for the SVM, the SVC its Platt calibration wraps (the calibration's
+    own cross-validation cannot run on check_estimator's few-sample data)."""
+    last = pipeline[-1]
+    return last.estimator if isinstance(last, CalibratedClassifierCV) else last
+
+
+@pytest.mark.parametrize("name", sorted(ONE_SHOT))
+def test_one_shot_classifiers_pass_scikit_learns_checks_and_its_model_selection(name):
+    # A Pipeline rebuilds its steps in fit, which check_estimator forbids: its classifier is checked
+    # alone, the whole pipeline through scikit-learn's model selection and its probabilities.
+    check_estimator(classifier_of(ONE_SHOT[name]()), expected_failed_checks=EXPECTED_FAILURES)
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(80, 5)) * [1.0, 10.0, 100.0, 1.0, 1.0]
+    y = (X[:, 0] + X[:, 1] / 10.0 > 0).astype(int)
+    assert cross_val_score(ONE_SHOT[name](), X, y, cv=4).mean() > 0.8
+    proba = ONE_SHOT[name]().fit(X, y).predict_proba(X)
+    assert proba.shape == (80, 2) and np.allclose(proba.sum(axis=1), 1.0)
+
+
+def synthetic_sequences(n=24, seed=0):
+    """Stable sequences rise and settle; unstable ones rise and fall back: the same values, another order."""
+    rng = np.random.default_rng(seed)
+    X, y = [], []
+    for i in range(n):
+        t = np.linspace(0.0, 1.0, int(rng.integers(12, 20)))
+        level = np.minimum(t * 2.0, 1.0) if i % 2 else np.where(t < 0.5, t * 2.0, 2.0 - 2.0 * t)
+        X.append(np.column_stack([level, 0.5 * level, -level]) + rng.normal(0.0, 0.05, size=(len(t), 3)))
+        y.append(i % 2)
+    return X, np.array(y)
+
+
+@pytest.mark.parametrize("topology", ["left_to_right", "ergodic"])
+def test_the_hmm_pair_separates_two_synthetic_sequence_classes(topology):
+    X, y = synthetic_sequences()
+    model = HMMPairClassifier(topology=topology, n_states=3, n_mix=1, n_moments=0).fit(X, y)
+    test_X, test_y = synthetic_sequences(seed=1)
+    assert (model.predict(test_X) == test_y).mean() >= 0.9
+    proba = model.predict_proba(test_X)
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    assert np.all((proba[:, 1] > 0.5) == (model.decision_function(test_X) + model.log_prior_ratio_ > 0))
+
+
+def test_left_to_right_models_never_go_back():
+    X, y = synthetic_sequences()
+    for hmm in HMMPairClassifier(n_states=3, n_mix=1, n_moments=0).fit(X, y).models_:
+        assert np.all(np.tril(hmm.transmat_, k=-1) == 0.0) and hmm.startprob_[0] == pytest.approx(1.0)
+
+
+def test_the_hmm_pair_follows_the_estimator_api():
+    model = HMMPairClassifier(n_states=2)
+    assert clone(model).get_params() == model.get_params()
+    X, y = synthetic_sequences()
+    with pytest.raises(ValueError, match="fewer than the 30 states"):
+        HMMPairClassifier(n_states=30, n_moments=0).fit(X, y)
+    with pytest.raises(ValueError, match="two classes"):
+        HMMPairClassifier(n_moments=0).fit(X, np.zeros(len(X)))
+
+
+def tables(n=4, samples=3):
+    columns = FEATURES["tactile+joints"]
+    sequences = pd.DataFrame([{"grasp": f"g{i}", "sample": k, **{c: float(i + k) for c in columns}}
+                              for i in range(n) for k in range(samples)])
+    grasps = pd.DataFrame({"grasp": [f"g{i}" for i in range(n)], "object": "box", "strategy": "box",
+                           "stable": [i % 2 == 0 for i in range(n)]})
+    return sequences, grasps
+
+
+def test_grasp_data_gives_the_static_state_and_the_sequences_in_order():
+    sequences, grasps = tables()
+    data = grasp_data(sequences.sample(frac=1.0, random_state=0), grasps)
+    assert data.final("tactile").shape == (4, 36) and data.final().shape == (4, 43)
+    assert data.final()[2, 0] == 2.0 + 2.0  # grasp 2's last sample
+    assert [len(s) for s in data.series()] == [3] * 4 and np.all(np.diff(data.series()[1][:, 0]) > 0)
+    np.testing.assert_array_equal(data.labels, [1, 0, 1, 0])
+
+
+@pytest.mark.parametrize("drop, field", [("stable", "stable"), ("finger2_distal_m11", "finger2_distal_m11")])
+def test_a_table_without_a_label_or_a_pad_is_a_one_line_error(drop, field):
+    sequences, grasps = tables()
+    with pytest.raises(InputError, match=f"field '{field}'"):
+        grasp_data(sequences.drop(columns=[drop], errors="ignore"), grasps.drop(columns=[drop], errors="ignore"))
+
+
+def test_a_grasp_without_samples_is_a_one_line_error():
+    sequences, grasps = tables()
+    with pytest.raises(InputError, match="'g3' has no samples"):
+        grasp_data(sequences[sequences["grasp"] != "g3"], grasps)
