@@ -24,6 +24,8 @@ FEATURES = {"tactile": MOMENT_COLUMNS, "tactile+joints": MOMENT_COLUMNS + JOINT_
 """Feature set name → the `grasp_sequences` columns it takes, in order."""
 
 GRASP_COLUMNS = ("grasp", "object", "strategy", "stable")
+POSE_COLUMNS = ("pose_x", "pose_y", "pose_z", "pose_qx", "pose_qy", "pose_qz", "pose_qw")
+"""The gripper's pose in the object frame at the static state, in the `grasps` table."""
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,15 @@ class GraspData:
         """Per grasp, its (T_i, d) observations from the first contact on."""
         columns = _columns(features)
         return [sequence[:, columns] for sequence in self.sequences]
+
+    def touch_and_pose(self) -> np.ndarray:
+        """(N, 44) the IROS paper's percept per grasp, in `klr.KLR_COLUMNS` order: the moments at
+        the static state, the gripper pose in the object frame, the approach angle to gravity."""
+        missing = [column for column in POSE_COLUMNS + ("approach_angle",) if column not in self.grasps.columns]
+        if missing:
+            raise InputError(f"the grasps table lacks column '{missing[0]}'", source="tables", field=missing[0])
+        pose = self.grasps[list(POSE_COLUMNS) + ["approach_angle"]].to_numpy(dtype=float)
+        return np.hstack([self.final("tactile"), pose])
 
     def subset(self, mask: np.ndarray) -> GraspData:
         """The grasps where `mask` is true, in order."""

@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.optimize import minimize
 from sklearn.base import clone
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.model_selection import cross_val_score
@@ -11,6 +12,8 @@ from sklearn.utils.estimator_checks import check_estimator
 from schemas.errors import InputError
 from stages.grasp.features import FEATURES, grasp_data
 from stages.grasp.hmm import HMMPairClassifier
+from stages.grasp.klr import (KLR_COLUMNS, KernelLogisticRegression, newton_klr, orientation_concentration,
+                              orientation_kernel)
 from stages.grasp.oneshot import ONE_SHOT
 
 
@@ -107,3 +110,58 @@ def test_a_grasp_without_samples_is_a_one_line_error():
     sequences, grasps = tables()
     with pytest.raises(InputError, match="'g3' has no samples"):
         grasp_data(sequences[sequences["grasp"] != "g3"], grasps)
+
+
+def test_klrs_newton_solver_reaches_the_optimum_scipy_finds():
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(25, 2))
+    y = (points[:, 0] + 0.5 * rng.normal(size=25) > 0).astype(float)
+    K = np.exp(-((points[:, None] - points[None]) ** 2).sum(-1) / 2.0)
+    c = 0.05
+
+    def objective(v):
+        f = K @ v
+        return np.sum(np.logaddexp(0.0, f) - y * f) + c * v @ f
+
+    v, iterations = newton_klr(K, y, c)
+    reference = minimize(objective, np.zeros(25), method="BFGS", options={"gtol": 1e-10})
+    assert objective(v) <= reference.fun + 1e-9 and iterations < 30
+    np.testing.assert_allclose(K @ v, K @ reference.x, atol=1e-4)  # the same fitted log-odds
+
+
+def test_the_antipodal_orientation_kernel_treats_q_and_minus_q_alike():
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(6, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    kappa = orientation_concentration(20.0)
+    K = orientation_kernel(q, q, kappa)
+    np.testing.assert_allclose(K, orientation_kernel(q, -q, kappa))
+    np.testing.assert_allclose(K, K.T)
+    np.testing.assert_allclose(np.diag(K), 1.0)
+    turned = np.array([[0.0, 0.0, np.sin(np.radians(10.0)), np.cos(np.radians(10.0))]])  # 20° about z
+    assert orientation_kernel(np.array([[0.0, 0.0, 0.0, 1.0]]), turned, kappa)[0, 0] == pytest.approx(np.exp(-0.5))
+
+
+def percepts(n=60, seed=0):
+    """Grasps whose stability depends on the gripper's height on the object, seen by the pose and,
+    through a pad's pressure, by touch."""
+    rng = np.random.default_rng(seed)
+    X = np.zeros((n, len(KLR_COLUMNS)))
+    height = rng.uniform(-0.06, 0.06, size=n)
+    y = (np.abs(height) < 0.03).astype(int)
+    X[:, :36] = rng.normal(size=(n, 36))
+    X[:, :12] += 2.0 * y[:, None]  # stable grasps press two fingers harder
+    X[:, 36:39] = np.column_stack([np.full(n, 0.1), np.zeros(n), height])
+    X[:, 39:43] = [0.0, 0.0, 0.0, 1.0]
+    X[:, 43] = np.pi / 2
+    return X, y
+
+
+@pytest.mark.parametrize("features", ["tactile", "pose", "both"])
+def test_klr_learns_stability_from_touch_from_pose_and_from_both(features):
+    X, y = percepts()
+    test_X, test_y = percepts(seed=1)
+    model = KernelLogisticRegression(features=features).fit(X, y)
+    assert (model.predict(test_X) == test_y).mean() >= 0.85
+    assert cross_val_score(KernelLogisticRegression(features=features), X, y, cv=3).mean() >= 0.8
+    assert clone(model).get_params() == model.get_params()
