@@ -1,0 +1,76 @@
+"""Training and testing a stability classifier on grasp data: what each classifier sees, how fast
+it learns and judges, and its rate of correct classification.
+
+Classifiers by name: `adaboost` and `svm` judge the observation at the static state; `hmm_lr` and
+`hmm_ergodic` the whole sequence; `klr` the static-state moments with the gripper pose and the
+approach angle. Feature sets: `tactile` and `tactile+joints` for the first four (the TRO paper's
+"wo/j" and "w/j"); `tactile`, `pose` and `tactile+pose` for `klr` (the IROS paper's three rows).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from schemas.errors import InputError
+from stages.grasp.features import GraspData
+from stages.grasp.hmm import HMMPairClassifier
+from stages.grasp.klr import KernelLogisticRegression
+from stages.grasp.oneshot import ONE_SHOT
+
+_KLR_KERNELS = {"tactile": "tactile", "pose": "pose", "tactile+pose": "both"}
+
+
+def _one_shot(name: str) -> Callable:
+    return lambda features, settings: (ONE_SHOT[name](**settings), lambda data: data.final(features))
+
+
+def _hmm(topology: str) -> Callable:
+    def make(features, settings):
+        moments = 36 if features == "tactile+joints" else 0
+        return (HMMPairClassifier(topology=topology, n_moments=moments, **settings),
+                lambda data: data.series(features))
+    return make
+
+
+def _klr(features, settings):
+    return KernelLogisticRegression(features=_KLR_KERNELS[features], **settings), lambda data: data.touch_and_pose()
+
+
+CLASSIFIERS = {"adaboost": _one_shot("adaboost"), "svm": _one_shot("svm"), "hmm_lr": _hmm("left_to_right"),
+               "hmm_ergodic": _hmm("ergodic"), "klr": _klr}
+"""Classifier name → (features, settings) → (unfitted estimator, its inputs from `GraspData`)."""
+
+FEATURE_SETS = {"adaboost": ("tactile+joints", "tactile"), "svm": ("tactile+joints", "tactile"),
+                "hmm_lr": ("tactile+joints", "tactile"), "hmm_ergodic": ("tactile+joints", "tactile"),
+                "klr": ("tactile+pose", "tactile", "pose")}
+"""The feature sets each classifier takes, the default first."""
+
+
+def check_classifier(classifier: str, features: str) -> None:
+    """A one-line error for an unknown classifier or a feature set it does not take."""
+    if classifier not in CLASSIFIERS:
+        raise InputError(f"unknown classifier '{classifier}' (known: {', '.join(CLASSIFIERS)})", source="config",
+                         field="classifiers")
+    if features not in FEATURE_SETS[classifier]:
+        raise InputError(f"{classifier} takes the feature sets {', '.join(FEATURE_SETS[classifier])}, not "
+                         f"'{features}'", source="config", field="features")
+
+
+def fit_and_score(classifier: str, features: str, train: GraspData, test: GraspData,
+                  settings: dict | None = None) -> dict:
+    """Fit on `train`, judge `test`: the rate of correct classification, the set sizes, the
+    training time (s) and the judging time per grasp (ms)."""
+    check_classifier(classifier, features)
+    estimator, inputs = CLASSIFIERS[classifier](features, settings or {})
+    started = time.perf_counter()
+    estimator.fit(inputs(train), train.labels)
+    trained = time.perf_counter() - started
+    test_inputs = inputs(test)
+    started = time.perf_counter()
+    predicted = estimator.predict(test_inputs)
+    judged = time.perf_counter() - started
+    return {"rate": float(np.mean(predicted == test.labels)), "n_train": len(train.labels),
+            "n_test": len(test.labels), "train_seconds": trained, "classify_ms": 1000.0 * judged / len(test.labels)}

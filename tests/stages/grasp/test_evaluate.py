@@ -1,0 +1,40 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from schemas.errors import InputError
+from stages.grasp.evaluate import CLASSIFIERS, FEATURE_SETS, check_classifier, fit_and_score
+from stages.grasp.features import FEATURES, POSE_COLUMNS, grasp_data
+
+
+def synthetic(n=40, seed=0):
+    """Grasps whose pads press harder, sooner and with the gripper lower when they are stable."""
+    rng = np.random.default_rng(seed)
+    rows, grasps = [], []
+    for i in range(n):
+        stable = i % 2 == 0
+        samples = int(rng.integers(8, 14))
+        for k in range(samples):
+            rise = min(1.0, (k + 1) / (samples / (3.0 if stable else 1.5)))
+            values = rng.normal(0.0, 0.3, size=43) + (2.0 if stable else 1.0) * rise
+            rows.append({"grasp": f"g{i}", "sample": k, **dict(zip(FEATURES["tactile+joints"], values))})
+        pose = [0.1, 0.0, (0.0 if stable else 0.05) + rng.normal(0.0, 0.005), 0.0, 0.0, 0.0, 1.0]
+        grasps.append({"grasp": f"g{i}", "object": "box", "strategy": "box", "stable": stable,
+                       **dict(zip(POSE_COLUMNS, pose)), "approach_angle": 1.5})
+    return grasp_data(pd.DataFrame(rows), pd.DataFrame(grasps))
+
+
+@pytest.mark.parametrize("classifier, features", [(c, f) for c in CLASSIFIERS for f in FEATURE_SETS[c]])
+def test_every_classifier_learns_a_separable_set_with_each_of_its_feature_sets(classifier, features):
+    result = fit_and_score(classifier, features, synthetic(), synthetic(seed=1),
+                           {"n_states": 2, "n_mix": 1} if classifier.startswith("hmm") else None)
+    assert result["rate"] >= 0.8
+    assert (result["n_train"], result["n_test"]) == (40, 40)
+    assert result["train_seconds"] > 0 and result["classify_ms"] > 0
+
+
+def test_an_unknown_classifier_or_feature_set_is_a_one_line_error():
+    with pytest.raises(InputError, match="field 'classifiers'.*unknown classifier 'knn'"):
+        check_classifier("knn", "tactile")
+    with pytest.raises(InputError, match="field 'features'.*adaboost takes"):
+        check_classifier("adaboost", "pose")
