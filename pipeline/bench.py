@@ -12,7 +12,10 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
+
 from stages.common.parquet_io import read_table
+from stages.grasp.extract import extract_grasps
 from stages.grasp.simulate import simulate_grasps
 from stages.push.camera import CameraParams
 from stages.push.experts import ExpertPredictor, bandwidth_likelihoods
@@ -181,8 +184,45 @@ def bench_grasp_sim(grasp_attempts: int = 10, object: str = "cylinder", strategy
              "grasps/s (1 worker)": total / one, "grasps/s (2 workers)": total / two, "speed-up (2 vs 1)": one / two}]
 
 
+def bench_grasp_classify(from_dir: Path | None = None, per_class: int = 20) -> list[dict]:
+    """Training time and time per judged grasp of each stability classifier (budgets: < 10 ms
+    one-shot, < 50 ms HMM), on the grasps of `from_dir` (a grasp-sim run) or on `per_class` stable
+    and unstable cylinder side grasps simulated now; 80 % train, 20 % test, stratified."""
+    from sklearn.model_selection import train_test_split
+
+    from stages.grasp.evaluate import CLASSIFIERS, FEATURE_SETS, fit_and_score
+    from stages.grasp.features import grasp_data
+
+    def load(folder: Path):
+        tables = folder / "tables"
+        return grasp_data(read_table(tables / "grasp_sequences.parquet", "grasp_sequences"),
+                          read_table(tables / "grasps.parquet", "grasps"), source=str(tables))
+
+    if from_dir is not None:
+        data = load(from_dir)
+    else:
+        with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
+            folder = Path(scratch)
+            simulate_grasps(folder, {}, object="cylinder", strategy="side", scales=[0.75, 1.0, 1.25], shard=0,
+                            stable=per_class, unstable=per_class, max_attempts=20 * per_class, seed=0, world={},
+                            tactile={}, shake={}, setup={})
+            extract_grasps(folder, {"episodes": sorted((folder / "episodes").glob("grasps-*.mcap"))}, rerun_grasps=0)
+            data = load(folder)
+    index = np.arange(len(data.labels))
+    train, _ = train_test_split(index, test_size=0.2, stratify=data.labels, random_state=0)
+    in_train = np.isin(index, train)
+    rows = []
+    for name in CLASSIFIERS:
+        result = fit_and_score(name, FEATURE_SETS[name][0], data.subset(in_train), data.subset(~in_train))
+        budget = 50.0 if name.startswith("hmm") else 10.0
+        rows.append({"classifier": name, "features": FEATURE_SETS[name][0], "train grasps": result["n_train"],
+                     "train s": result["train_seconds"], "ms per grasp": result["classify_ms"],
+                     "x budget": result["classify_ms"] / budget, "rate": result["rate"]})
+    return rows
+
+
 BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe, "kde-bandwidth": bench_kde_bandwidth,
-              "track-fps": bench_track_fps, "grasp-sim": bench_grasp_sim}
+              "track-fps": bench_track_fps, "grasp-sim": bench_grasp_sim, "grasp-classify": bench_grasp_classify}
 
 
 def print_rows(name: str, rows: list[dict]) -> None:

@@ -68,7 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--bandwidth-trials", type=int, default=90, help="kde-bandwidth: pushes to simulate")
     bench.add_argument("--grasp-attempts", type=int, default=10, help="grasp-sim: grasps per worker")
     bench.add_argument("--from", dest="from_dir", type=Path,
-                       help="push-poe, kde-bandwidth: learn from this run's tables instead")
+                       help="push-poe, kde-bandwidth, grasp-classify: learn from this run's tables instead")
     bench.set_defaults(handler=_bench)
 
     serve = verbs.add_parser("serve", help="serve a flow as a Prefect deployment on a cron schedule")
@@ -165,12 +165,14 @@ def _bench(args) -> int:
 
     if args.name is not None and args.name not in BENCHMARKS:
         raise InputError(f"unknown benchmark '{args.name}' (known: {', '.join(BENCHMARKS)})", source="bench")
-    if args.from_dir is not None and not (args.from_dir / "tables" / "push_steps.parquet").is_file():
-        raise InputError("no tables/push_steps.parquet", source=args.from_dir, field="--from")
+    needed = "grasps.parquet" if args.name == "grasp-classify" else "push_steps.parquet"
+    if args.from_dir is not None and not (args.from_dir / "tables" / needed).is_file():
+        raise InputError(f"no tables/{needed}", source=args.from_dir, field="--from")
     options = {"push-sim": dict(trials=args.trials, camera_trials=args.camera_trials),
                "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir),
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
-               "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts)}
+               "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts),
+               "grasp-classify": dict(from_dir=args.from_dir)}
     for name in [args.name] if args.name else list(BENCHMARKS):
         print_rows(name, BENCHMARKS[name](**options[name]))
     return 0
