@@ -287,3 +287,53 @@ class GraspSimConfig:
         if not 0 < self.world.max_close_seconds < GRASP_WINDOW_NS / 1e9:
             raise InputError(f"must be positive and under a grasp's recording window of {GRASP_WINDOW_NS / 1e9:g} s",
                              source="config", field="world.max_close_seconds")
+
+
+@dataclass(frozen=True)
+class GraspExpConfig(GraspSimConfig):
+    """`grasp-exp-objects`: stability classifiers on known objects, unknown ones and all together.
+
+    The data are `per_class` stable and as many unstable grasps per object (the TRO paper's
+    robot: 100 each, side grasps of nine objects), recorded as `grasp-sim` does, or a grasp
+    run's recordings by `--from`. `features` empty means every feature set of each classifier.
+    """
+
+    objects: tuple[str, ...] = ("cylinder", "cone", "bottle", "shampoo", "pitcher", "hamburger_sauce", "detergent",
+                                "coffee_pot", "box")
+    strategies: tuple[str, ...] = ("side",)
+    per_class: int = 100
+    max_attempts: int = 2000
+    folds: int = 10
+    experiments: tuple[str, ...] = ("known", "unknown", "all")
+    classifiers: tuple[str, ...] = ("adaboost", "svm", "hmm_lr", "hmm_ergodic", "klr")
+    features: tuple[str, ...] = ()
+    hmm_states: int = 3
+    hmm_mix: int = 2
+
+    def settings_of(self, classifier: str) -> dict:
+        """The config's settings of one classifier (its own defaults otherwise)."""
+        return {"n_states": self.hmm_states, "n_mix": self.hmm_mix} if classifier.startswith("hmm") else {}
+
+    def validate(self) -> None:
+        super().validate()
+        from stages.grasp.evaluate import CLASSIFIERS, FEATURE_SETS, check_classifier
+        from stages.grasp.experiments import EXPERIMENTS
+
+        unknown = [name for name in self.experiments if name not in EXPERIMENTS]
+        if unknown or not self.experiments:
+            raise InputError(f"needs experiments among {', '.join(EXPERIMENTS)}", source="config",
+                             field="experiments")
+        if not self.classifiers:
+            raise InputError(f"needs a classifier (known: {', '.join(CLASSIFIERS)})", source="config",
+                             field="classifiers")
+        for classifier in self.classifiers:
+            check_classifier(classifier, FEATURE_SETS.get(classifier, ("",))[0])
+        if self.features and not any(f in FEATURE_SETS[c] for c in self.classifiers for f in self.features):
+            raise InputError("no classifier takes these feature sets", source="config", field="features")
+        if self.folds < 2:
+            raise InputError("must be at least 2", source="config", field="folds")
+        if self.per_class < self.folds:
+            raise InputError(f"needs at least folds={self.folds} grasps per class", source="config", field="per_class")
+        if self.hmm_states < 1 or self.hmm_mix < 1:
+            raise InputError("must be at least 1", source="config", field="hmm_states" if self.hmm_states < 1 else
+                             "hmm_mix")

@@ -327,3 +327,36 @@ GRASP_COUNTS = table(
           for level in ("none", "reached", "lifted", "transported", "rotated", "pushed")],
     ],
 )
+
+GRASP_RESULTS = table(
+    "grasp_results",
+    "One row per grasp experiment, node (object), classifier, feature set and fold: the rate of correct "
+    "stability classification.",
+    [
+        field("experiment", pa.string(), "", "known (cross-validated per object), unknown (trained on the other "
+              "objects) or all (one classifier over every object, cross-validated)"),
+        field("node", pa.string(), "", "the object tested, or 'all'"),
+        field("classifier", pa.string(), "", "adaboost, svm, hmm_lr, hmm_ergodic or klr"),
+        field("features", pa.string(), "", "tactile, tactile+joints, pose or tactile+pose"),
+        field("fold", pa.int32(), "", "fold index (0 when train and test sets are separate by design)"),
+        field("rate", pa.float64(), "1", "share of test grasps classified correctly"),
+        field("n_train", pa.int32(), "1", "training grasps"),
+        field("n_test", pa.int32(), "1", "test grasps"),
+        field("train_seconds", pa.float64(), "s", "time to fit the classifier"),
+        field("classify_ms", pa.float64(), "ms", "time to judge one grasp"),
+    ],
+)
+
+GRASP_SUMMARY = table(
+    "grasp_summary",
+    "One row per grasp experiment, node, classifier and feature set: the rate over folds.",
+    [
+        field("experiment", pa.string(), "", "as in grasp_results"),
+        field("node", pa.string(), "", "the object tested, 'all', or 'mean' over the objects"),
+        field("classifier", pa.string(), "", "classifier name"),
+        field("features", pa.string(), "", "feature set"),
+        field("folds", pa.int32(), "1", "folds averaged (for node 'mean': objects averaged)"),
+        field("rate", pa.float64(), "1", "mean share of test grasps classified correctly"),
+        field("rate_std", pa.float64(), "1", "standard deviation over folds"),
+    ],
+)

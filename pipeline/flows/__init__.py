@@ -13,8 +13,8 @@ from typing import Callable
 from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
-from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspSimConfig, PushExperimentConfig, PushSimConfig,
-                              TrackConfig, TrackExpConfig)
+from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspExpConfig, GraspSimConfig, PushExperimentConfig,
+                              PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -68,6 +68,9 @@ FLOWS = {
         FlowSpec("grasp-sim", "balanced stable and unstable grasps of each object by the three-finger hand with "
                               "tactile pads: simulate, label by the physical test, record, extract", GraspSimConfig,
                  "pipeline.flows.grasping:grasp_sim", check_grasp_recordings),
+        FlowSpec("grasp-exp-objects", "grasp stability on known objects, unknown ones and all together (TRO "
+                                      "Table II): AdaBoost, SVM, HMM pairs, KLR; with and without joints",
+                 GraspExpConfig, "pipeline.flows.grasp_experiments:grasp_exp_objects", check_grasp_recordings),
     )
 }
 

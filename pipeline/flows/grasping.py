@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict
+from pathlib import Path
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.checks import check_grasp_recordings, grasp_recordings_in
@@ -13,14 +14,15 @@ from stages.grasp.objects import object_label
 from stages.grasp.simulate import simulate_grasps
 
 
-def grasp_sim(ctx: RunContext, config: GraspSimConfig) -> None:
-    """simulate (one stage per object, strategy and shard, fanned out) → extract → report."""
+def grasp_sim(ctx: RunContext, config: GraspSimConfig) -> dict[str, Path]:
+    """simulate (one stage per object, strategy and shard, fanned out) → extract → report.
+    Returns the extraction's outputs (the tables)."""
     if ctx.from_dir is not None:
         check_grasp_recordings(ctx.from_dir)
         episodes = ctx.digest_files(grasp_recordings_in(ctx.from_dir))
     else:
         episodes = grasp_recordings(ctx, config)
-    ctx.run("extract-grasps", extract_grasps, {"rerun_grasps": config.rerun_grasps, "blueprint": FLOW_BLUEPRINTS["grasp-sim"]},
+    return ctx.run("extract-grasps", extract_grasps, {"rerun_grasps": config.rerun_grasps, "blueprint": FLOW_BLUEPRINTS["grasp-sim"]},
             {"episodes": episodes})
 
 
