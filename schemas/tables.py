@@ -1,7 +1,7 @@
 """Arrow schemas of every table the pipeline writes, so that stages agree on columns, types and units.
 
 Every field carries metadata ``{"unit": ..., "description": ...}``. Units are SI-like strings: ``"m"``,
-``"rad"``, ``"s"``, ``"deg"``, ``"Hz"``, ``"1"`` for dimensionless quantities and ``""`` for keys and labels.
+``"rad"``, ``"s"``, ``"ms"`` (per-item timings), ``"deg"``, ``"Hz"``, ``"1"`` for dimensionless quantities and ``""`` for keys and labels.
 Poses are in the world frame unless their description names another, as a position ``x, y, z`` and a unit quaternion ``qx, qy, qz, qw``
 (scalar last, the convention of scipy and of the foxglove schemas).
 
@@ -25,7 +25,7 @@ def field(name: str, type_: pa.DataType, unit: str, description: str) -> pa.Fiel
     Args:
         name: column name.
         type_: Arrow type of the column.
-        unit: unit of the values: "m", "rad", "s", "deg", "1" (dimensionless) or "" (keys, labels).
+        unit: unit of the values: "m", "rad", "s", "ms", "deg", "1" (dimensionless) or "" (keys, labels).
         description: one line saying what the column holds.
 
     Returns:

@@ -7,7 +7,7 @@ from schemas import tables
 from schemas.errors import InputError
 from schemas.tables import TABLES, field, pose_columns, pose_fields, table, table_schema
 
-UNITS = {"m", "rad", "s", "deg", "Hz", "1", ""}
+UNITS = {"m", "rad", "s", "ms", "deg", "Hz", "1", ""}
 
 
 @pytest.mark.parametrize("name", sorted(TABLES))

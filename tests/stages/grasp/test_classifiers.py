@@ -30,6 +30,7 @@ def classifier_of(pipeline):
 
 
 @pytest.mark.parametrize("name", sorted(ONE_SHOT))
+@pytest.mark.filterwarnings("ignore:divide by zero encountered in log")  # AdaBoost on check_estimator's zero weights
 def test_one_shot_classifiers_pass_scikit_learns_checks_and_its_model_selection(name):
     # A Pipeline rebuilds its steps in fit, which check_estimator forbids: its classifier is checked
     # alone, the whole pipeline through scikit-learn's model selection and its probabilities.
