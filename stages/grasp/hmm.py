@@ -11,6 +11,9 @@ reduced by PCA to 99 % of their variance each (ICRA paper, Section IV-C), all fi
 training sequences. The initialisation and the pairing are written here because hmmlearn offers
 neither.
 
+`select_structure` chooses states (2–6) and mixtures (2–5) the papers' way, by the lowest equal
+error rate on held-out sequences.
+
 Sequences are passed as a list of ``(T_i, d)`` arrays, so the estimator follows scikit-learn's
 API (``fit``, ``predict``, ``predict_proba``, ``decision_function``, ``get_params``) but not its
 2-D input checks.
@@ -145,3 +148,38 @@ def _check_sequences(X: Sequence[np.ndarray]) -> list[np.ndarray]:
     if min(len(s) for s in sequences) == 0:
         raise ValueError("a sequence has no samples")
     return sequences
+
+
+def equal_error_rate(labels: np.ndarray, scores: np.ndarray) -> float:
+    """The error rate at the threshold where false positives and false negatives are equally
+    frequent (read off scikit-learn's ROC curve, interpolated between its points)."""
+    from sklearn.metrics import roc_curve
+
+    false_positive, true_positive, _ = roc_curve(labels, scores)
+    false_negative = 1.0 - true_positive
+    gap = false_positive - false_negative  # rises from −1 to 1 along the curve
+    k = int(np.argmax(gap >= 0.0))
+    if k == 0:
+        return float(false_positive[0])
+    share = -gap[k - 1] / (gap[k] - gap[k - 1])
+    return float(false_positive[k - 1] + share * (false_positive[k] - false_positive[k - 1]))
+
+
+def select_structure(X: Sequence[np.ndarray], y: np.ndarray, states=range(2, 7), mixtures=range(2, 6),
+                     validation: float = 0.2, **settings) -> tuple[int, int, list[dict]]:
+    """The papers' choice of HMM structure: every (states, mixtures) pair is trained on a
+    stratified share of the data and the one with the lowest equal error rate on the rest wins
+    (ties: the simpler). Returns the states, the mixtures and every pair's rate."""
+    from sklearn.model_selection import train_test_split
+
+    y = np.asarray(y)
+    index = np.arange(len(y))
+    train, held = train_test_split(index, test_size=validation, stratify=y, random_state=settings.get("random_state", 0))
+    rows = []
+    for n_states in states:
+        for n_mix in mixtures:
+            model = HMMPairClassifier(n_states=n_states, n_mix=n_mix, **settings).fit([X[i] for i in train], y[train])
+            rows.append({"states": n_states, "mixtures": n_mix,
+                         "eer": equal_error_rate(y[held], model.decision_function([X[i] for i in held]))})
+    best = min(rows, key=lambda row: (row["eer"], row["states"] * row["mixtures"]))
+    return best["states"], best["mixtures"], rows

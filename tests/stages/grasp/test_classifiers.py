@@ -11,7 +11,7 @@ from sklearn.utils.estimator_checks import check_estimator
 
 from schemas.errors import InputError
 from stages.grasp.features import FEATURES, grasp_data
-from stages.grasp.hmm import HMMPairClassifier
+from stages.grasp.hmm import HMMPairClassifier, equal_error_rate, select_structure
 from stages.grasp.klr import (KLR_COLUMNS, KernelLogisticRegression, newton_klr, orientation_concentration,
                               orientation_kernel)
 from stages.grasp.oneshot import ONE_SHOT
@@ -166,3 +166,19 @@ def test_klr_learns_stability_from_touch_from_pose_and_from_both(features):
     assert (model.predict(test_X) == test_y).mean() >= 0.85
     assert cross_val_score(KernelLogisticRegression(features=features), X, y, cv=3).mean() >= 0.8
     assert clone(model).get_params() == model.get_params()
+
+
+def test_the_equal_error_rate_balances_false_positives_and_negatives():
+    assert equal_error_rate(np.array([0, 0, 1, 1]), np.array([0.1, 0.2, 0.8, 0.9])) == 0.0
+    assert equal_error_rate(np.array([0, 0, 1, 1]), np.array([0.9, 0.8, 0.2, 0.1])) == 1.0
+    labels = np.array([0] * 4 + [1] * 4)
+    scores = np.array([0.1, 0.2, 0.3, 0.6, 0.4, 0.7, 0.8, 0.9])  # one of each class on the wrong side
+    assert equal_error_rate(labels, scores) == pytest.approx(0.25)
+
+
+def test_structure_selection_tries_every_pair_and_picks_the_lowest_equal_error_rate():
+    X, y = synthetic_sequences(n=30)
+    states, mixtures, rows = select_structure(X, y, states=(2, 3), mixtures=(1, 2), n_moments=0)
+    assert [(r["states"], r["mixtures"]) for r in rows] == [(2, 1), (2, 2), (3, 1), (3, 2)]
+    best = min(r["eer"] for r in rows)
+    assert {"states": states, "mixtures": mixtures, "eer": best} in rows and best <= 0.2
