@@ -307,12 +307,8 @@ class GraspExpConfig(GraspSimConfig):
     experiments: tuple[str, ...] = ("known", "unknown", "all")
     classifiers: tuple[str, ...] = ("adaboost", "svm", "hmm_lr", "hmm_ergodic", "klr")
     features: tuple[str, ...] = ()
-    hmm_states: int = 3
-    hmm_mix: int = 2
-
-    def settings_of(self, classifier: str) -> dict:
-        """The config's settings of one classifier (its own defaults otherwise)."""
-        return {"n_states": self.hmm_states, "n_mix": self.hmm_mix} if classifier.startswith("hmm") else {}
+    hmm_states: int = 0  # with hmm_mix, the HMM pairs' structure; 0: chosen by the lowest equal error rate
+    hmm_mix: int = 0
 
     def validate(self) -> None:
         super().validate()
@@ -334,6 +330,6 @@ class GraspExpConfig(GraspSimConfig):
             raise InputError("must be at least 2", source="config", field="folds")
         if self.per_class < self.folds:
             raise InputError(f"needs at least folds={self.folds} grasps per class", source="config", field="per_class")
-        if self.hmm_states < 1 or self.hmm_mix < 1:
-            raise InputError("must be at least 1", source="config", field="hmm_states" if self.hmm_states < 1 else
-                             "hmm_mix")
+        if self.hmm_states < 0 or self.hmm_mix < 0 or bool(self.hmm_states) != bool(self.hmm_mix):
+            raise InputError("set both (at least 1 each) or neither (0: chosen by equal error rate)",
+                             source="config", field="hmm_states" if self.hmm_states < 0 else "hmm_mix")

@@ -2,29 +2,51 @@
 
 from __future__ import annotations
 
+import json
+
 from pipeline.configs import GraspExpConfig
 from pipeline.flows.grasping import grasp_sim
 from pipeline.run import RunContext
 from stages.grasp.evaluate import FEATURE_SETS
-from stages.grasp.experiments import evaluate_grasps, summarise_grasps
+from stages.grasp.experiments import evaluate_grasps, select_hmm, summarise_grasps
+
+HMM_TOPOLOGIES = {"hmm_lr": "left_to_right", "hmm_ergodic": "ergodic"}
 
 
 def grasp_exp_objects(ctx: RunContext, config: GraspExpConfig) -> None:
-    """grasps (simulated, or `--from` recordings) → extract → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES]
-    for known, unknown and all objects, fanned out → grasp-summary → report."""
+    """grasps (simulated, or `--from` recordings) → extract → select-hmm[CLASSIFIER/FEATURES] (unless
+    the config fixes the HMM structure) → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES] for known,
+    unknown and all objects, fanned out → grasp-summary → report."""
     tables = grasp_sim(ctx, config)
     inputs = {"grasp_sequences": [tables["tables/grasp_sequences.parquet"]],
               "grasps": [tables["tables/grasps.parquet"]]}
+    tests = [(classifier, features) for classifier in config.classifiers
+             for features in config.features or FEATURE_SETS[classifier] if features in FEATURE_SETS[classifier]]
+    structures = hmm_structures(ctx, config, inputs, tests)
     handles = []
     for experiment in config.experiments:
-        for classifier in config.classifiers:
-            for features in config.features or FEATURE_SETS[classifier]:
-                if features not in FEATURE_SETS[classifier]:
-                    continue
-                handles.append(ctx.submit(
-                    f"evaluate-grasps[{experiment}/{classifier}/{features}]", evaluate_grasps,
-                    {"experiment": experiment, "classifier": classifier, "features": features, "folds": config.folds,
-                     "seed": config.seed, "settings": config.settings_of(classifier)}, inputs))
+        for classifier, features in tests:
+            handles.append(ctx.submit(
+                f"evaluate-grasps[{experiment}/{classifier}/{features}]", evaluate_grasps,
+                {"experiment": experiment, "classifier": classifier, "features": features, "folds": config.folds,
+                 "seed": config.seed, "settings": structures.get((classifier, features), {})}, inputs))
     parts = [path for output in ctx.wait(handles, label="evaluate-grasps") for path in output.values()]
     ctx.run("grasp-summary", summarise_grasps, {"title": "Stability classification on known and unknown objects"},
             {"results": parts})
+
+
+def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests: list) -> dict:
+    """(classifier, features) → the HMM pair's states and mixtures: the config's, or, when it sets
+    none (0), one `select-hmm` stage per HMM classifier and feature set."""
+    hmms = [(classifier, features) for classifier, features in tests if classifier in HMM_TOPOLOGIES]
+    if config.hmm_states and config.hmm_mix:
+        return {test: {"n_states": config.hmm_states, "n_mix": config.hmm_mix} for test in hmms}
+    handles = [ctx.submit(f"select-hmm[{classifier}/{features}]", select_hmm,
+                          {"topology": HMM_TOPOLOGIES[classifier], "features": features, "seed": config.seed}, inputs)
+               for classifier, features in hmms]
+    chosen = {}
+    for test, output in zip(hmms, ctx.wait(handles, label="select-hmm") if handles else []):
+        [path] = output.values()
+        structure = json.loads(path.read_text())
+        chosen[test] = {"n_states": structure["n_states"], "n_mix": structure["n_mix"]}
+    return chosen

@@ -1,4 +1,5 @@
-"""Stages `evaluate-grasps` and `grasp-summary`: the stability classifiers tested the papers' way.
+"""Stages `select-hmm`, `evaluate-grasps` and `grasp-summary`: the stability classifiers tested the
+papers' way.
 
 Experiments (TRO paper, Table II): `known` cross-validates one classifier per object on that
 object's grasps; `unknown` trains on every other object and tests on the held-out one; `all`
@@ -8,6 +9,7 @@ every training and test set keeps the data's balance of stable and unstable gras
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,10 +18,12 @@ import pandas as pd
 from sklearn.model_selection import StratifiedKFold
 
 from schemas.errors import InputError
+from stages.common.atomic import AtomicFile
 from stages.common.figures import save_figure
 from stages.common.parquet_io import read_table, write_table
 from stages.grasp.evaluate import fit_and_score
 from stages.grasp.features import GraspData, grasp_data
+from stages.grasp.hmm import select_structure
 
 EXPERIMENTS = ("known", "unknown", "all")
 
@@ -53,9 +57,7 @@ def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier:
     if experiment not in EXPERIMENTS:
         raise InputError(f"unknown experiment '{experiment}' (known: {', '.join(EXPERIMENTS)})", source="config",
                          field="experiments")
-    [sequences_path], [grasps_path] = inputs["grasp_sequences"], inputs["grasps"]
-    data = grasp_data(read_table(sequences_path, "grasp_sequences"), read_table(grasps_path, "grasps"),
-                      source=str(grasps_path.parent))
+    data = _load(inputs)
     rows = []
     for node, fold, train, test in splits(data, experiment, folds, seed):
         result = fit_and_score(classifier, features, data.subset(train), data.subset(test), settings)
@@ -64,6 +66,27 @@ def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier:
     name = f"grasp_results-{experiment}-{classifier}-{features.replace('+', '_')}.parquet"
     write_table(pd.DataFrame(rows), out_dir / "parts" / name, "grasp_results")
     return {"tests": len(rows), "mean rate": float(np.mean([r["rate"] for r in rows]))}
+
+
+def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, seed: int) -> dict:
+    """The HMM pair's states and mixtures for one topology and feature set, by the lowest equal
+    error rate on a held-out fifth of all grasps (the papers chose one setting per data set), into
+    `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate."""
+    data = _load(inputs)
+    states, mixtures, rows = select_structure(data.series(features), data.labels, topology=topology,
+                                              n_moments=36 if features == "tactile+joints" else 0,
+                                              random_state=seed)
+    path = out_dir / "parts" / f"hmm_structure-{topology}-{features.replace('+', '_')}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with AtomicFile(path) as out:
+        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "tried": rows}, indent=1).encode())
+    return {"states": states, "mixtures": mixtures}
+
+
+def _load(inputs: dict) -> GraspData:
+    [sequences_path], [grasps_path] = inputs["grasp_sequences"], inputs["grasps"]
+    return grasp_data(read_table(sequences_path, "grasp_sequences"), read_table(grasps_path, "grasps"),
+                      source=str(grasps_path.parent))
 
 
 def summarise_grasps(out_dir: Path, inputs: dict, *, title: str) -> dict:

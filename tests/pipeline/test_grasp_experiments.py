@@ -33,15 +33,20 @@ def test_known_unknown_and_all_split_the_objects_as_the_paper_did():
 def test_a_small_run_writes_the_results_and_the_summary(tmp_path):
     config = configlib.to_dict(configlib.resolve(GraspExpConfig, overrides=[
         "objects=[cylinder,box]", "strategies=[side]", "per_class=3", "shards=1", "folds=3",
-        "classifiers=[adaboost,klr]", "experiments=[known,unknown]"]))
+        "classifiers=[adaboost,klr,hmm_lr]", "experiments=[known,unknown]", "hmm_states=2", "hmm_mix=1"]))
     out = run_flow("grasp-exp-objects", config, tmp_path / "run", show_progress=False)
     results = pd.read_parquet(out / "tables" / "grasp_results.parquet")
     assert set(results["experiment"]) == {"known", "unknown"} and set(results["node"]) == {"cylinder", "box"}
     assert set(results["features"]) == {"tactile", "tactile+joints", "pose", "tactile+pose"}
-    assert len(results) == 2 * 3 * 5 + 2 * 5  # known: objects x folds x feature sets; unknown: objects x sets
+    assert len(results) == 2 * 3 * 7 + 2 * 7  # known: objects x folds x feature sets; unknown: objects x sets
     assert results["rate"].between(0.0, 1.0).all()
     tested = results.groupby("experiment")["n_test"].unique()
     assert list(tested["known"]) == [2] and list(tested["unknown"]) == [6]  # a third of 6 grasps; all 6
     summary = pd.read_parquet(out / "tables" / "grasp_summary.parquet")
     assert {"mean", "cylinder", "box"} == set(summary["node"])
     assert (out / "figures" / "grasp_rates.png").is_file() and "| known | mean | adaboost |" in (out / "report.md").read_text()
+
+
+def test_the_hmm_structure_is_both_numbers_or_neither():
+    with pytest.raises(InputError, match="hmm_mix"):
+        configlib.resolve(GraspExpConfig, overrides=["hmm_states=3"]).validate()
