@@ -60,7 +60,7 @@ def _box(hx: float, hy: float, hz: float, x: float = 0.0, y: float = 0.0, z: flo
 
 
 def _parts(name: str) -> tuple[list[Part], float, tuple[float, float, float]]:
-    """Parts (scale 1, standing on z = 0), mass (kg) and colour of each object."""
+    """Parts (scale 1, standing on z = 0), mass (kg) and colour of each object, or of a user's mesh."""
     if name == "box":
         return [_box(0.04, 0.03, 0.06, z=0.06)], 0.25, (0.2, 0.4, 0.8)
     if name == "cylinder":
@@ -89,8 +89,12 @@ def _parts(name: str) -> tuple[list[Part], float, tuple[float, float, float]]:
         return [_cylinder(0.05, 0.14, 0.0), _cylinder(0.01, 0.015, 0.14),
                 Part("box", (0.008, 0.008, 0.03), _at(x=0.06, z=0.1, pitch=math.radians(40))),
                 _box(0.006, 0.012, 0.045, x=-0.068, z=0.075)], 0.5, (0.3, 0.3, 0.3)
-    raise InputError(f"unknown grasp object (known: {', '.join(GRASP_OBJECTS)}; or an .obj or .urdf file)",
-                     source="config", field="objects")
+    try:  # a user's mesh: an .obj or .urdf file
+        user = load_object(name)
+    except InputError as error:
+        raise InputError(f"cannot load it as a grasp object (built-in: {', '.join(GRASP_OBJECTS)}): {error}",
+                         source="config", field="objects") from None
+    return list(user.parts), user.mass, user.color
 
 
 GRASP_OBJECTS = ("box", "cylinder", "sphere", "bottle", "hamburger_sauce", "cone", "shampoo", "pitcher",
@@ -106,14 +110,7 @@ def grasp_object(name: str, scale: float = 1.0, mass: float | None = None) -> Ob
     """Object `name` scaled by `scale` (mass by its cube unless given), centred on its bounding box."""
     if scale <= 0:
         raise InputError("must be positive", source="config", field="scales")
-    if name in GRASP_OBJECTS:
-        parts, nominal_mass, color = _parts(name)
-    else:  # a user's mesh: an .obj or .urdf file
-        try:
-            user = load_object(name)
-        except InputError as error:
-            raise InputError(f"cannot load it as a grasp object: {error}", source="config", field="objects") from None
-        parts, nominal_mass, color = user.parts, user.mass, user.color
+    parts, nominal_mass, color = _parts(name)
     scaled = [_scaled(part, scale) for part in parts]
     label = name if scale == 1.0 else f"{name}@{scale:g}"
     return _centred(ObjectModel(label, tuple(scaled), nominal_mass * scale**3 if mass is None else mass, color))
