@@ -309,11 +309,13 @@ class GraspExpConfig(GraspSimConfig):
     features: tuple[str, ...] = ()
     hmm_states: int = 0  # with hmm_mix, the HMM pairs' structure; 0: chosen by the lowest equal error rate
     hmm_mix: int = 0
+    hmm_select_per_class: int = 100  # grasps of each class the structure is chosen on
+    sizes: tuple[int, ...] = (50, 100, 150, 200)  # grasps per node in the samples experiment
 
     def validate(self) -> None:
         super().validate()
         from stages.grasp.evaluate import CLASSIFIERS, FEATURE_SETS, check_classifier
-        from stages.grasp.experiments import EXPERIMENTS
+        from stages.grasp.splits import EXPERIMENTS
 
         unknown = [name for name in self.experiments if name not in EXPERIMENTS]
         if unknown or not self.experiments:
@@ -333,3 +335,45 @@ class GraspExpConfig(GraspSimConfig):
         if self.hmm_states < 0 or self.hmm_mix < 0 or bool(self.hmm_states) != bool(self.hmm_mix):
             raise InputError("set both (at least 1 each) or neither (0: chosen by equal error rate)",
                              source="config", field="hmm_states" if self.hmm_states < 0 else "hmm_mix")
+        if self.hmm_select_per_class < 5:
+            raise InputError("must be at least 5", source="config", field="hmm_select_per_class")
+        if "samples" in self.experiments:
+            if not self.sizes or any(size < 2 * self.folds or size % 2 for size in self.sizes):
+                raise InputError(f"needs even sizes of at least 2 × folds = {2 * self.folds}", source="config",
+                                 field="sizes")
+            if max(self.sizes) > 2 * self.per_class:
+                raise InputError(f"size {max(self.sizes)} needs per_class ≥ {max(self.sizes) // 2}", source="config",
+                                 field="sizes")
+
+
+@dataclass(frozen=True)
+class GraspSamplesConfig(GraspExpConfig):
+    """`grasp-exp-samples`: rates against the number of grasps a classifier learns from (TRO
+    Tables I and VI: 50 to 200 grasps of one object, each size cross-validated)."""
+
+    objects: tuple[str, ...] = ("cylinder", "bottle")
+    experiments: tuple[str, ...] = ("samples",)
+
+
+@dataclass(frozen=True)
+class GraspPrimitivesConfig(GraspExpConfig):
+    """`grasp-exp-primitives`: classifiers trained on one primitive (the cylinder, the box, or
+    both pooled) judge each natural object, beside that object's own cross-validation (TRO
+    Tables III and VIII on the nine objects' side grasps; with the hierarchy's objects and
+    strategies, Tables V and X)."""
+
+    experiments: tuple[str, ...] = ("primitive",)
+
+
+@dataclass(frozen=True)
+class GraspHierarchyConfig(GraspExpConfig):
+    """`grasp-exp-hierarchy`: the information hierarchy on simulated data (TRO Tables IV and IX,
+    Fig. 11), and primitives judging natural objects (Tables V and X). The paper's five objects
+    under random (spherical), side and top approaches at three scales. The paper drew 3000
+    grasps of each class per object and approach; the default is what two cores simulate in
+    about an hour."""
+
+    objects: tuple[str, ...] = ("box", "cylinder", "sphere", "hamburger_sauce", "bottle")
+    strategies: tuple[str, ...] = ("spherical", "side", "top")
+    per_class: int = 100
+    experiments: tuple[str, ...] = ("hierarchy", "primitive")

@@ -58,6 +58,14 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
     if name == "paper":
         path = run_dir / "tables" / "push_summary.parquet"
         return paper_comparison(read_table(path, "push_summary")) if path.is_file() else "*(no push_summary table)*"
+    if name in ("grasp_paper", "grasp_directions"):
+        path = run_dir / "tables" / "grasp_summary.parquet"
+        if not path.is_file():
+            return "*(no grasp_summary table)*"
+        from pipeline.grasp_report import directions, paper_comparison
+
+        summary = read_table(path, "grasp_summary")
+        return paper_comparison(summary, argument or "") if name == "grasp_paper" else directions(summary)
     if name == "behaviour":
         path = run_dir / "tables" / "trials.parquet"
         return behaviour_counts(read_table(path, "trials")) if path.is_file() else "*(no trials table)*"

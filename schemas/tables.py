@@ -333,9 +333,12 @@ GRASP_RESULTS = table(
     "One row per grasp experiment, node (object), classifier, feature set and fold: the rate of correct "
     "stability classification.",
     [
-        field("experiment", pa.string(), "", "known (cross-validated per object), unknown (trained on the other "
-              "objects) or all (one classifier over every object, cross-validated)"),
-        field("node", pa.string(), "", "the object tested, or 'all'"),
+        field("experiment", pa.string(), "", "known, unknown, all, samples, primitive or hierarchy (see "
+              "stages.grasp.splits)"),
+        field("node", pa.string(), "", "what is tested: an object, object/strategy, 'all' or 'root'"),
+        field("trained_on", pa.string(), "", "what the classifier learnt from: 'own' (the node), 'others' (every "
+              "other object) or a node"),
+        field("samples", pa.int32(), "1", "grasps the node's tests draw from (the samples experiment's size)"),
         field("classifier", pa.string(), "", "adaboost, svm, hmm_lr, hmm_ergodic or klr"),
         field("features", pa.string(), "", "tactile, tactile+joints, pose or tactile+pose"),
         field("fold", pa.int32(), "", "fold index (0 when train and test sets are separate by design)"),
@@ -352,11 +355,32 @@ GRASP_SUMMARY = table(
     "One row per grasp experiment, node, classifier and feature set: the rate over folds.",
     [
         field("experiment", pa.string(), "", "as in grasp_results"),
-        field("node", pa.string(), "", "the object tested, 'all', or 'mean' over the objects"),
+        field("node", pa.string(), "", "as in grasp_results, or 'mean' over the nodes (the hierarchy: "
+              "'level2_mean', 'level3_mean')"),
+        field("trained_on", pa.string(), "", "as in grasp_results"),
+        field("samples", pa.int32(), "1", "as in grasp_results (for a mean: 0 unless the nodes share it)"),
         field("classifier", pa.string(), "", "classifier name"),
         field("features", pa.string(), "", "feature set"),
         field("folds", pa.int32(), "1", "folds averaged (for node 'mean': objects averaged)"),
         field("rate", pa.float64(), "1", "mean share of test grasps classified correctly"),
         field("rate_std", pa.float64(), "1", "standard deviation over folds"),
+    ],
+)
+
+GRASP_SCORES = table(
+    "grasp_scores",
+    "One row per test grasp of every grasp experiment's test: how strongly the classifier judged it stable.",
+    [
+        field("experiment", pa.string(), "", "as in grasp_results"),
+        field("node", pa.string(), "", "as in grasp_results"),
+        field("trained_on", pa.string(), "", "as in grasp_results"),
+        field("samples", pa.int32(), "1", "as in grasp_results"),
+        field("classifier", pa.string(), "", "classifier name"),
+        field("features", pa.string(), "", "feature set"),
+        field("fold", pa.int32(), "", "as in grasp_results"),
+        field("grasp", pa.string(), "", "grasp id, as in the grasps table"),
+        field("stable", pa.bool_(), "", "the physical test's label"),
+        field("log_odds", pa.float64(), "1", "log P(stable)/P(unstable) (HMM pairs: the log-likelihood ratio less "
+              "the threshold); positive: judged stable"),
     ],
 )

@@ -13,7 +13,8 @@ from typing import Callable
 from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
-from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspExpConfig, GraspSimConfig, PushExperimentConfig,
+from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspExpConfig, GraspHierarchyConfig,
+                              GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, PushExperimentConfig,
                               PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
@@ -68,9 +69,19 @@ FLOWS = {
         FlowSpec("grasp-sim", "balanced stable and unstable grasps of each object by the three-finger hand with "
                               "tactile pads: simulate, label by the physical test, record, extract", GraspSimConfig,
                  "pipeline.flows.grasping:grasp_sim", check_grasp_recordings),
-        FlowSpec("grasp-exp-objects", "grasp stability on known objects, unknown ones and all together (TRO "
-                                      "Table II): AdaBoost, SVM, HMM pairs, KLR; with and without joints",
-                 GraspExpConfig, "pipeline.flows.grasp_experiments:grasp_exp_objects", check_grasp_recordings),
+        *(FlowSpec(name, help, config, "pipeline.flows.grasp_experiments:grasp_experiment", check_grasp_recordings)
+          for name, help, config in (
+              ("grasp-exp-objects", "grasp stability on known objects, unknown ones and all together (TRO Tables "
+                                    "II, VII): AdaBoost, SVM, HMM pairs, KLR; with and without joints",
+               GraspExpConfig),
+              ("grasp-exp-samples", "grasp stability against the number of grasps learnt from, 50 to 200 (TRO "
+                                    "Tables I, VI)", GraspSamplesConfig),
+              ("grasp-exp-primitives", "classifiers trained on a primitive shape judge natural objects (TRO "
+                                       "Tables III, VIII)", GraspPrimitivesConfig),
+              ("grasp-exp-hierarchy", "the information hierarchy on simulated grasps, with log-likelihood-ratio "
+                                      "histograms, and primitives judging natural objects (TRO Tables IV, V, "
+                                      "IX, X; Fig. 11)", GraspHierarchyConfig),
+          )),
     )
 }
 

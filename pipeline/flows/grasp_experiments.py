@@ -1,4 +1,6 @@
-"""The grasp-stability experiments: `grasp-exp-objects` (TRO paper, Table II)."""
+"""The grasp-stability experiment flows (TRO paper Section V): `grasp-exp-objects`,
+`grasp-exp-samples`, `grasp-exp-primitives` and `grasp-exp-hierarchy`, one wiring with the
+experiments each config names."""
 
 from __future__ import annotations
 
@@ -11,12 +13,16 @@ from stages.grasp.evaluate import FEATURE_SETS
 from stages.grasp.experiments import evaluate_grasps, select_hmm, summarise_grasps
 
 HMM_TOPOLOGIES = {"hmm_lr": "left_to_right", "hmm_ergodic": "ergodic"}
+TITLES = {"grasp-exp-objects": "Stability classification on known and unknown objects",
+          "grasp-exp-samples": "Stability classification against the number of grasps",
+          "grasp-exp-primitives": "Classifiers of a primitive judging natural objects",
+          "grasp-exp-hierarchy": "Stability classification along the information hierarchy"}
 
 
-def grasp_exp_objects(ctx: RunContext, config: GraspExpConfig) -> None:
+def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
     """grasps (simulated, or `--from` recordings) → extract → select-hmm[CLASSIFIER/FEATURES] (unless
-    the config fixes the HMM structure) → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES] for known,
-    unknown and all objects, fanned out → grasp-summary → report."""
+    the config fixes the HMM structure) → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES] for each of
+    the config's experiments, fanned out → grasp-summary → report."""
     tables = grasp_sim(ctx, config)
     inputs = {"grasp_sequences": [tables["tables/grasp_sequences.parquet"]],
               "grasps": [tables["tables/grasps.parquet"]]}
@@ -29,10 +35,12 @@ def grasp_exp_objects(ctx: RunContext, config: GraspExpConfig) -> None:
             handles.append(ctx.submit(
                 f"evaluate-grasps[{experiment}/{classifier}/{features}]", evaluate_grasps,
                 {"experiment": experiment, "classifier": classifier, "features": features, "folds": config.folds,
-                 "seed": config.seed, "settings": structures.get((classifier, features), {})}, inputs))
+                 "seed": config.seed, "sizes": list(config.sizes) if experiment == "samples" else [],
+                 "settings": structures.get((classifier, features), {})}, inputs))
     parts = [path for output in ctx.wait(handles, label="evaluate-grasps") for path in output.values()]
-    ctx.run("grasp-summary", summarise_grasps, {"title": "Stability classification on known and unknown objects"},
-            {"results": parts})
+    ctx.run("grasp-summary", summarise_grasps, {"title": TITLES.get(ctx.flow, "Grasp stability")},
+            {"results": [p for p in parts if p.name.startswith("grasp_results-")],
+             "scores": [p for p in parts if p.name.startswith("grasp_scores-")]})
 
 
 def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests: list) -> dict:
@@ -42,7 +50,8 @@ def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests:
     if config.hmm_states and config.hmm_mix:
         return {test: {"n_states": config.hmm_states, "n_mix": config.hmm_mix} for test in hmms}
     handles = [ctx.submit(f"select-hmm[{classifier}/{features}]", select_hmm,
-                          {"topology": HMM_TOPOLOGIES[classifier], "features": features, "seed": config.seed}, inputs)
+                          {"topology": HMM_TOPOLOGIES[classifier], "features": features, "seed": config.seed,
+                           "per_class": config.hmm_select_per_class}, inputs)
                for classifier, features in hmms]
     chosen = {}
     for test, output in zip(hmms, ctx.wait(handles, label="select-hmm") if handles else []):

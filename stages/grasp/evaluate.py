@@ -62,7 +62,7 @@ def check_classifier(classifier: str, features: str) -> None:
 def fit_and_score(classifier: str, features: str, train: GraspData, test: GraspData,
                   settings: dict | None = None) -> dict:
     """Fit on `train`, judge `test`: the rate of correct classification, the set sizes, the
-    training time (s) and the judging time per grasp (ms)."""
+    training time (s), the judging time per grasp (ms) and each test grasp's `log_odds`."""
     check_classifier(classifier, features)
     estimator, inputs = CLASSIFIERS[classifier](features, settings or {})
     started = time.perf_counter()
@@ -73,4 +73,17 @@ def fit_and_score(classifier: str, features: str, train: GraspData, test: GraspD
     predicted = estimator.predict(test_inputs)
     judged = time.perf_counter() - started
     return {"rate": float(np.mean(predicted == test.labels)), "n_train": len(train.labels),
-            "n_test": len(test.labels), "train_seconds": trained, "classify_ms": 1000.0 * judged / len(test.labels)}
+            "n_test": len(test.labels), "train_seconds": trained, "classify_ms": 1000.0 * judged / len(test.labels),
+            "log_odds": stability_log_odds(estimator, test_inputs)}
+
+
+def stability_log_odds(estimator, X) -> np.ndarray:
+    """(N,) how strongly each grasp is judged stable: the HMM pair's log-likelihood ratio less its
+    threshold (equal priors, as the TRO paper), else log P(stable) / P(unstable). Positive means
+    judged stable, as `predict` decides; the TRO paper's Fig. 11 plots the negative."""
+    if isinstance(estimator, HMMPairClassifier):
+        return estimator.decision_function(X) - estimator.threshold
+    if isinstance(estimator, KernelLogisticRegression):  # its log-odds, without the round trip through P
+        return estimator.decision_function(X)
+    stable = np.clip(estimator.predict_proba(X)[:, 1], 1e-15, 1.0 - 1e-15)
+    return np.log(stable) - np.log1p(-stable)

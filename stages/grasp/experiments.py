@@ -1,86 +1,65 @@
 """Stages `select-hmm`, `evaluate-grasps` and `grasp-summary`: the stability classifiers tested the
-papers' way.
-
-Experiments (TRO paper, Table II): `known` cross-validates one classifier per object on that
-object's grasps; `unknown` trains on every other object and tests on the held-out one; `all`
-cross-validates one classifier over every object's grasps together. Folds are stratified, so
-every training and test set keeps the data's balance of stable and unstable grasps.
-"""
+papers' way (the experiments' splits: `stages.grasp.splits`)."""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from sklearn.model_selection import StratifiedKFold
 
-from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
-from stages.common.figures import save_figure
 from stages.common.parquet_io import read_table, write_table
 from stages.grasp.evaluate import fit_and_score
 from stages.grasp.features import GraspData, grasp_data
 from stages.grasp.hmm import select_structure
+from stages.grasp.result_figures import plot_results
+from stages.grasp.splits import EXPERIMENTS, hierarchy_level, splits
 
-EXPERIMENTS = ("known", "unknown", "all")
-
-
-def splits(data: GraspData, experiment: str, folds: int, seed: int) -> Iterator[tuple[str, int, np.ndarray, np.ndarray]]:
-    """(node, fold, train mask, test mask) of every test of `experiment`."""
-    objects = data.grasps["object"].to_numpy()
-    labels = data.labels
-    if experiment == "unknown":
-        for node in sorted(set(objects)):
-            yield node, 0, objects != node, objects == node
-        return
-    groups = sorted(set(objects)) if experiment == "known" else ["all"]
-    for node in groups:
-        members = np.flatnonzero(objects == node) if node != "all" else np.arange(len(objects))
-        counts = np.bincount(labels[members], minlength=2)
-        if counts.min() < folds:
-            raise InputError(f"'{node}' has {counts.min()} grasps of its rarer class, fewer than the {folds} folds",
-                             source="config", field="folds")
-        cv = StratifiedKFold(folds, shuffle=True, random_state=seed)
-        for fold, (train, test) in enumerate(cv.split(members, labels[members])):
-            train_mask, test_mask = np.zeros(len(objects), bool), np.zeros(len(objects), bool)
-            train_mask[members[train]], test_mask[members[test]] = True, True
-            yield node, fold, train_mask, test_mask
+__all__ = ["EXPERIMENTS", "evaluate_grasps", "select_hmm", "summarise", "summarise_grasps"]
 
 
 def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier: str, features: str, folds: int,
-                    seed: int, settings: dict | None = None) -> dict:
+                    seed: int, sizes: list[int] | None = None, settings: dict | None = None) -> dict:
     """Every test of `experiment` for one classifier and feature set, into
-    `parts/grasp_results-EXPERIMENT-CLASSIFIER-FEATURES.parquet`."""
-    if experiment not in EXPERIMENTS:
-        raise InputError(f"unknown experiment '{experiment}' (known: {', '.join(EXPERIMENTS)})", source="config",
-                         field="experiments")
+    `parts/grasp_results-EXPERIMENT-CLASSIFIER-FEATURES.parquet` and, grasp by grasp, `parts/grasp_scores-….parquet`."""
     data = _load(inputs)
-    rows = []
-    for node, fold, train, test in splits(data, experiment, folds, seed):
-        result = fit_and_score(classifier, features, data.subset(train), data.subset(test), settings)
-        rows.append({"experiment": experiment, "node": node, "classifier": classifier, "features": features,
-                     "fold": fold, **result})
-    name = f"grasp_results-{experiment}-{classifier}-{features.replace('+', '_')}.parquet"
-    write_table(pd.DataFrame(rows), out_dir / "parts" / name, "grasp_results")
+    rows, scores = [], []
+    for test in splits(data, experiment, folds, seed, tuple(sizes or ())):
+        result = fit_and_score(classifier, features, data.subset(test.train), data.subset(test.test), settings)
+        keys = {"experiment": experiment, "node": test.node, "trained_on": test.trained_on, "samples": test.samples,
+                "classifier": classifier, "features": features, "fold": test.fold}
+        scores.append(pd.DataFrame({**keys, "grasp": data.grasps["grasp"][test.test].to_numpy(),
+                                    "stable": data.labels[test.test].astype(bool), "log_odds": result.pop("log_odds")}))
+        rows.append({**keys, **result})
+    name = f"{experiment}-{classifier}-{features.replace('+', '_')}.parquet"
+    write_table(pd.DataFrame(rows), out_dir / "parts" / f"grasp_results-{name}", "grasp_results")
+    write_table(pd.concat(scores, ignore_index=True), out_dir / "parts" / f"grasp_scores-{name}", "grasp_scores")
     return {"tests": len(rows), "mean rate": float(np.mean([r["rate"] for r in rows]))}
 
 
-def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, seed: int) -> dict:
+def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, seed: int,
+               per_class: int = 100) -> dict:
     """The HMM pair's states and mixtures for one topology and feature set, by the lowest equal
-    error rate on a held-out fifth of all grasps (the papers chose one setting per data set), into
-    `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate."""
+    error rate on a held-out fifth (the papers chose one setting per data set), into
+    `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate. The twenty pairs are
+    judged on at most `per_class` grasps of each class, drawn at random: on the full data the
+    choice would take most of an experiment's time."""
     data = _load(inputs)
-    states, mixtures, rows = select_structure(data.series(features), data.labels, topology=topology,
+    rng = np.random.default_rng(seed)
+    drawn = np.sort(np.concatenate([rng.permutation(np.flatnonzero(data.labels == label))[:per_class]
+                                    for label in (0, 1)]))
+    chosen = data.subset(np.isin(np.arange(len(data.labels)), drawn))
+    states, mixtures, rows = select_structure(chosen.series(features), chosen.labels, topology=topology,
                                               n_moments=36 if features == "tactile+joints" else 0,
                                               random_state=seed)
     path = out_dir / "parts" / f"hmm_structure-{topology}-{features.replace('+', '_')}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     with AtomicFile(path) as out:
-        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "tried": rows}, indent=1).encode())
-    return {"states": states, "mixtures": mixtures}
+        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "grasps": len(drawn), "tried": rows},
+                                  indent=1).encode())
+    return {"states": states, "mixtures": mixtures, "grasps": len(drawn)}
 
 
 def _load(inputs: dict) -> GraspData:
@@ -90,45 +69,31 @@ def _load(inputs: dict) -> GraspData:
 
 
 def summarise_grasps(out_dir: Path, inputs: dict, *, title: str) -> dict:
-    """Gather the parts into `tables/grasp_results.parquet` and `tables/grasp_summary.parquet`
-    (per node, and the mean over objects), and plot the rates."""
+    """Gather the parts into `tables/grasp_results.parquet`, `tables/grasp_scores.parquet` and
+    `tables/grasp_summary.parquet` (per node, and the means over nodes), with the figures (PNG in
+    `figures/`, and all of them in `rerun/grasp_results.rrd`)."""
     results = pd.concat([read_table(path, "grasp_results") for path in inputs["results"]], ignore_index=True)
+    scores = pd.concat([read_table(path, "grasp_scores") for path in inputs["scores"]], ignore_index=True)
     summary = summarise(results)
     write_table(results, out_dir / "tables" / "grasp_results.parquet", "grasp_results")
+    write_table(scores, out_dir / "tables" / "grasp_scores.parquet", "grasp_scores")
     write_table(summary, out_dir / "tables" / "grasp_summary.parquet", "grasp_summary")
-    plot_rates(summary, out_dir / "figures" / "grasp_rates.png", title)
-    return {"results": len(results)}
+    figures = plot_results(summary, scores, out_dir, title)
+    return {"results": len(results), "figures": len(figures)}
 
 
 def summarise(results: pd.DataFrame) -> pd.DataFrame:
-    keys = ["experiment", "node", "classifier", "features"]
+    """Rates per node over its folds, then the means over nodes the papers quote: per experiment,
+    training node and size (`mean`), and for the hierarchy per level (`level2_mean`, `level3_mean`)."""
+    keys = ["experiment", "node", "trained_on", "samples", "classifier", "features"]
     per_node = results.groupby(keys, sort=True)["rate"].agg(folds="size", rate="mean", rate_std="std").reset_index()
-    per_node["rate_std"] = per_node["rate_std"].fillna(0.0)
-    objects = per_node[per_node["node"] != "all"]
-    mean = objects.groupby(["experiment", "classifier", "features"], sort=True)["rate"].agg(
-        folds="size", rate="mean", rate_std="std").reset_index().assign(node="mean")
-    mean["rate_std"] = mean["rate_std"].fillna(0.0)
-    return pd.concat([per_node, mean[per_node.columns]], ignore_index=True)
-
-
-def plot_rates(summary: pd.DataFrame, path: Path, title: str) -> None:
-    """Mean rate over objects (or the pooled 'all' rate) per experiment, classifier and feature set."""
-    import matplotlib.pyplot as plt
-
-    shown = summary[summary["node"].isin(["mean", "all"])]
-    labels = [f"{c}\n{f}" for c, f in shown[["classifier", "features"]].drop_duplicates().itertuples(index=False)]
-    pairs = list(shown[["classifier", "features"]].drop_duplicates().itertuples(index=False, name=None))
-    experiments = [e for e in EXPERIMENTS if e in set(shown["experiment"])]
-    figure, axes = plt.subplots(figsize=(max(6.0, 1.1 * len(pairs) + 2.0), 4.0))
-    width = 0.8 / max(1, len(experiments))
-    for k, experiment in enumerate(experiments):
-        rows = shown[shown["experiment"] == experiment].set_index(["classifier", "features"])
-        rates = [rows["rate"].get(pair, np.nan) for pair in pairs]
-        axes.bar(np.arange(len(pairs)) + (k - (len(experiments) - 1) / 2) * width, rates, width, label=experiment)
-    axes.set_xticks(np.arange(len(pairs)), labels, fontsize=8)
-    axes.set_ylim(0.0, 1.0)
-    axes.axhline(0.5, color="grey", linewidth=0.8, linestyle=":")
-    axes.set_ylabel("correct classification rate")
-    axes.set_title(title)
-    axes.legend(fontsize=8)
-    save_figure(figure, path)
+    pooled = per_node[~per_node["node"].isin(["all", "root"])].copy()
+    pooled["mean_of"] = [f"level{hierarchy_level(node)}_mean" if experiment == "hierarchy" else "mean"
+                         for experiment, node in zip(pooled["experiment"], pooled["node"])]
+    # the mean of a transfer test is over nodes of different sizes
+    pooled["samples"] = np.where(pooled["experiment"] == "samples", pooled["samples"], 0)
+    mean = pooled.groupby(["experiment", "mean_of", "trained_on", "samples", "classifier", "features"], sort=True)[
+        "rate"].agg(folds="size", rate="mean", rate_std="std").reset_index().rename(columns={"mean_of": "node"})
+    summary = pd.concat([per_node, mean[per_node.columns]], ignore_index=True)
+    summary["rate_std"] = summary["rate_std"].fillna(0.0)
+    return summary
