@@ -10,8 +10,9 @@ from pathlib import Path
 
 from schemas.errors import InputError
 from stages.grasp.episode import PLACEMENTS, GraspSetup
+from stages.grasp.exploration import EXPLORATIONS, seeds_of
 from stages.grasp.objects import grasp_object
-from stages.grasp.physical_test import ShakeParams
+from stages.grasp.physical_test import LEVELS, ShakeParams
 from stages.grasp.simulate import GRASP_WINDOW_NS
 from stages.grasp.strategies import STRATEGIES, paper_strategies
 from stages.grasp.tactile import TactileParams
@@ -252,6 +253,10 @@ class GraspSimConfig:
         """The strategies `object` is grasped by in this run."""
         return self.strategies or paper_strategies(object)
 
+    def per_class_of(self, object: str, strategy: str) -> int:
+        """Stable grasps (and as many unstable) to record of `object` by `strategy`."""
+        return self.per_class
+
     def validate(self) -> None:
         """Reject values no stage could use, naming the key; load every object once."""
         if not self.objects:
@@ -262,6 +267,13 @@ class GraspSimConfig:
         if unknown:
             raise InputError(f"unknown grasp strategy '{unknown[0]}' (known: {', '.join(STRATEGIES)})",
                              source="config", field="strategies")
+        for name in self.objects:
+            for strategy in self.strategies_of(name):
+                if strategy in EXPLORATIONS:
+                    seeds_of(name, strategy)
+        if self.shake.stable_level not in LEVELS[2:]:
+            raise InputError(f"needs a level among {', '.join(LEVELS[2:])}", source="config",
+                             field="shake.stable_level")
         if not self.scales or min(self.scales) <= 0:
             raise InputError("needs positive scales", source="config", field="scales")
         for key in ("per_class", "shards"):
@@ -344,6 +356,35 @@ class GraspExpConfig(GraspSimConfig):
             if max(self.sizes) > 2 * self.per_class:
                 raise InputError(f"size {max(self.sizes)} needs per_class ≥ {max(self.sizes) // 2}", source="config",
                                  field="sizes")
+
+
+@dataclass(frozen=True)
+class GraspKlrConfig(GraspExpConfig):
+    """`grasp-exp-klr`: the IROS paper's experiments. Grasps explored about demonstrated ones on a
+    detergent bottle and a coffee pot (standing and lying; Table I), and `edge_per_class` stable
+    and as many unstable grasps along the top edge of a box (Section IV-B); a grasp is stable if
+    the lift holds (the paper's robot only lifted). Classifiers are per object: pose is not shared
+    across objects. The paper had 116 and 55 grasps of each class on the bottle and the pot."""
+
+    objects: tuple[str, ...] = ("detergent", "coffee_pot", "box")
+    strategies: tuple[str, ...] = ()
+    scales: tuple[float, ...] = (1.0,)
+    edge_per_class: int = 25
+    experiments: tuple[str, ...] = ("known",)
+    classifiers: tuple[str, ...] = ("klr", "adaboost", "svm")
+    shake: ShakeParams = field(default_factory=lambda: ShakeParams(stable_level="lifted"))
+
+    def strategies_of(self, object: str) -> tuple[str, ...]:
+        return self.strategies or (("edge",) if object == "box" else ("explore",))
+
+    def per_class_of(self, object: str, strategy: str) -> int:
+        return self.edge_per_class if strategy == "edge" else self.per_class
+
+    def validate(self) -> None:
+        super().validate()
+        if self.edge_per_class < self.folds:
+            raise InputError(f"needs at least folds={self.folds} grasps per class", source="config",
+                             field="edge_per_class")
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,8 @@ def paper_tables() -> pd.DataFrame:
 
 def paper_comparison(summary: pd.DataFrame, table: str) -> str:
     """The paper's `table` (e.g. `tro_ii`) with ours beside each number: a cell reads "ours (paper)"
-    in percent; rows are the paper's nodes, then our nodes it has no counterpart for."""
+    in percent; rows are the paper's nodes, then, for a table over several objects, ours that it
+    has no counterpart for."""
     paper = paper_tables()
     paper = paper[paper["table"] == table]
     if paper.empty:
@@ -45,7 +46,7 @@ def paper_comparison(summary: pd.DataFrame, table: str) -> str:
             row[" ".join(map(str, column))] = _cell(_lookup(ours, mapped, varying, column),
                                                     match["rate"].iloc[0] if len(match) else None)
         rows.append(row)
-    for node in sorted(set(ours["node"]) - set(paper["ours"])):
+    for node in sorted(set(ours["node"]) - set(paper["ours"])) if paper["node"].nunique() >= 3 else []:
         row = {"node": f"(ours only) {node}"}
         for column in columns:
             row[" ".join(map(str, column))] = _cell(_lookup(ours, node, varying, column), None)

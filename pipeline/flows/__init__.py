@@ -14,7 +14,7 @@ from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspExpConfig, GraspHierarchyConfig,
-                              GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, PushExperimentConfig,
+                              GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, PushExperimentConfig,
                               PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
@@ -81,6 +81,9 @@ FLOWS = {
               ("grasp-exp-hierarchy", "the information hierarchy on simulated grasps, with log-likelihood-ratio "
                                       "histograms, and primitives judging natural objects (TRO Tables IV, V, "
                                       "IX, X; Fig. 11)", GraspHierarchyConfig),
+              ("grasp-exp-klr", "kernel logistic regression on touch and pose: grasps explored about seed grasps "
+                                "of a detergent bottle and a coffee pot, and along a box's top edge (IROS Table I, "
+                                "IV-B)", GraspKlrConfig),
           )),
     )
 }

@@ -16,7 +16,8 @@ HMM_TOPOLOGIES = {"hmm_lr": "left_to_right", "hmm_ergodic": "ergodic"}
 TITLES = {"grasp-exp-objects": "Stability classification on known and unknown objects",
           "grasp-exp-samples": "Stability classification against the number of grasps",
           "grasp-exp-primitives": "Classifiers of a primitive judging natural objects",
-          "grasp-exp-hierarchy": "Stability classification along the information hierarchy"}
+          "grasp-exp-hierarchy": "Stability classification along the information hierarchy",
+          "grasp-exp-klr": "Stability from touch, pose or both, about demonstrated grasps"}
 
 
 def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:

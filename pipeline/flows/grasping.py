@@ -28,15 +28,17 @@ def grasp_sim(ctx: RunContext, config: GraspSimConfig) -> dict[str, Path]:
 
 def grasp_recordings(ctx: RunContext, config: GraspSimConfig) -> list:
     """Simulate the config's grasps: each shard of an object's and strategy's grasps is a cached stage of its own."""
-    handles, shards = [], min(config.shards, config.per_class)
+    handles = []
     for object in config.objects:
         for strategy in config.strategies_of(object):
+            per_class = config.per_class_of(object, strategy)
+            shards = min(config.shards, per_class)
             for shard in range(shards):  # never more shards than grasps to record
                 handles.append(ctx.submit(
                     f"simulate-grasps[{object_label(object)}/{strategy}/{shard}]", simulate_grasps,
                     {"object": object, "strategy": strategy, "scales": list(config.scales), "shard": shard,
-                     "stable": _share(config.per_class, shards, shard),
-                     "unstable": _share(config.per_class, shards, shard),
+                     "stable": _share(per_class, shards, shard),
+                     "unstable": _share(per_class, shards, shard),
                      "max_attempts": _share(config.max_attempts, shards, shard), "seed": config.seed,
                      "world": asdict(config.world), "tactile": asdict(config.tactile),
                      "shake": asdict(config.shake), "setup": asdict(config.setup)}))

@@ -17,6 +17,7 @@ import numpy as np
 
 from schemas.errors import InputError
 from stages.common import se3
+from stages.grasp.exploration import EXPLORATIONS, Seed, explore_plan
 from stages.grasp.physical_test import GraspOutcome, ShakeParams, physical_test
 from stages.grasp.quality import grasp_qualities
 from stages.grasp.strategies import GraspPlan, offset_pose, plan_grasp
@@ -60,23 +61,29 @@ class GraspEpisode:
 
 
 def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup: GraspSetup = GraspSetup(),
-              shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
+              shake: ShakeParams = ShakeParams(), seeds: tuple[Seed, ...] = ()) -> GraspEpisode | None:
     """One grasp of the world's object by `strategy`, with a fresh draw of plan, standoff and
-    object offset.
+    object offset. The exploring strategies draw one of `seeds` (its placement, then a grasp about it).
 
     Returns None when the plan cannot be carried out (the hand would start inside the table) or
     the closing fingers never touch the object: the papers record neither.
     """
     world.reset()
     model = world.model
-    placement = setup.placements[0] if len(setup.placements) == 1 else str(rng.choice(setup.placements))
-    T_nominal = resting_pose(model, placement)
-    plan = plan_grasp(strategy, T_nominal, model.half_extents(), rng)
+    if strategy in EXPLORATIONS:
+        seed = seeds[rng.integers(len(seeds))]
+        placement = seed.placement
+        T_nominal = resting_pose(model, placement)
+        plan, centre = explore_plan(strategy, seed, T_nominal, model.half_extents(), rng)
+    else:
+        placement = setup.placements[0] if len(setup.placements) == 1 else str(rng.choice(setup.placements))
+        T_nominal = resting_pose(model, placement)
+        plan, centre = plan_grasp(strategy, T_nominal, model.half_extents(), rng), T_nominal[:3, 3]
     standoff = float(rng.uniform(*setup.standoff))
     world.place_object(offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg))
     world.step(setup.settle_seconds)
     world.preshape(plan.rotation, plan.proximal, plan.distal)
-    T_world_hand = guarded_approach(world, plan, T_nominal[:3, 3], standoff)
+    T_world_hand = guarded_approach(world, plan, centre, standoff)
     if T_world_hand is None:
         return None
     world.place_hand(T_world_hand)

@@ -3,7 +3,7 @@ it learns and judges, and its rate of correct classification.
 
 Classifiers by name: `adaboost` and `svm` judge the observation at the static state; `hmm_lr` and
 `hmm_ergodic` the whole sequence; `klr` the static-state moments with the gripper pose and the
-approach angle. Feature sets: `tactile` and `tactile+joints` for the first four (the TRO paper's
+approach angle, its bandwidth σ_t and regulariser c chosen by cross-validation on each training set. Feature sets: `tactile` and `tactile+joints` for the first four (the TRO paper's
 "wo/j" and "w/j"); `tactile`, `pose` and `tactile+pose` for `klr` (the IROS paper's three rows).
 """
 
@@ -13,9 +13,11 @@ import time
 from typing import Callable
 
 import numpy as np
+from sklearn.model_selection import GridSearchCV
 
 from schemas.errors import InputError
 from stages.grasp.features import GraspData
+from stages.grasp.folds import InnerFolds
 from stages.grasp.hmm import HMMPairClassifier
 from stages.grasp.klr import KernelLogisticRegression
 from stages.grasp.oneshot import ONE_SHOT
@@ -35,8 +37,19 @@ def _hmm(topology: str) -> Callable:
     return make
 
 
+KLR_GRID = {"sigma_t": (0.5, 1.0, 2.0, 3.0, 5.0), "c": (0.001, 0.01, 0.1, 1.0)}
+"""The IROS paper's cross-validated KLR settings: σ_t between 0.5 and 5, and the regulariser c."""
+
+
 def _klr(features, settings):
-    return KernelLogisticRegression(features=_KLR_KERNELS[features], **settings), lambda data: data.touch_and_pose()
+    """KLR with σ_t (when the kernel has touch) and c chosen by 5-fold cross-validation on the
+    training set, unless `settings` fixes them."""
+    estimator = KernelLogisticRegression(features=_KLR_KERNELS[features], **settings)
+    grid = {key: list(values) for key, values in KLR_GRID.items()
+            if key not in settings and not (key == "sigma_t" and features == "pose")}
+    if grid:
+        estimator = GridSearchCV(estimator, grid, cv=InnerFolds())
+    return estimator, lambda data: data.touch_and_pose()
 
 
 CLASSIFIERS = {"adaboost": _one_shot("adaboost"), "svm": _one_shot("svm"), "hmm_lr": _hmm("left_to_right"),
@@ -83,6 +96,7 @@ def stability_log_odds(estimator, X) -> np.ndarray:
     judged stable, as `predict` decides; the TRO paper's Fig. 11 plots the negative."""
     if isinstance(estimator, HMMPairClassifier):
         return estimator.decision_function(X) - estimator.threshold
+    estimator = getattr(estimator, "best_estimator_", estimator)  # a settings search: the model it chose
     if isinstance(estimator, KernelLogisticRegression):  # its log-odds, without the round trip through P
         return estimator.decision_function(X)
     stable = np.clip(estimator.predict_proba(X)[:, 1], 1e-15, 1.0 - 1e-15)

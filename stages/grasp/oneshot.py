@@ -15,6 +15,8 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 from sklearn.tree import DecisionTreeClassifier
 
+from stages.grasp.folds import InnerFolds
+
 
 def adaboost(rounds: int = 200, seed: int = 0) -> Pipeline:
     """z-normalisation, then AdaBoost with decision stumps."""
@@ -26,7 +28,7 @@ def adaboost(rounds: int = 200, seed: int = 0) -> Pipeline:
 def svm(gamma: float = 0.03, C: float = 0.4, folds: int = 5) -> Pipeline:
     """z-normalisation, then an RBF SVM with Platt-scaled probabilities."""
     return Pipeline([("scale", StandardScaler()),
-                     ("svm", CalibratedClassifierCV(SVC(kernel="rbf", gamma=gamma, C=C), method="sigmoid", cv=folds,
+                     ("svm", CalibratedClassifierCV(SVC(kernel="rbf", gamma=gamma, C=C), method="sigmoid", cv=InnerFolds(folds),
                                                     ensemble=False))])
 
 

@@ -3,8 +3,8 @@
 After the fingers have closed, the hand lifts the object, carries it, turns it by ±120° about the
 approach direction and has it pushed, as the papers' robot did. The grasp's *level* is the last of
 reached / lifted / transported / rotated / pushed it survived; a stage fails when the object drops
-or moves in the hand by more than the stated bound. *Stable* means at least rotated (the papers'
-label). Motions are smooth (cosine ramps), slow enough to be quasi-static.
+or moves in the hand by more than the stated bound. *Stable* means at least rotated (the TRO
+paper's label), or at least `stable_level` (the IROS paper's robot only lifted: `lifted`). Motions are smooth (cosine ramps), slow enough to be quasi-static.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from stages.common import se3
 from stages.grasp.world import GraspWorld
 
 LEVELS = ("none", "reached", "lifted", "transported", "rotated", "pushed")
-STABLE_LEVEL = LEVELS.index("rotated")
 
 
 @dataclass(frozen=True)
@@ -32,6 +31,7 @@ class ShakeParams:
     stage_seconds: float = 1.0
     slip_translation: float = 0.01  # m of the object in the hand frame
     slip_rotation_deg: float = 10.0
+    stable_level: str = "rotated"  # the least level a stable grasp passes
 
 
 @dataclass(frozen=True)
@@ -77,13 +77,13 @@ def physical_test(world: GraspWorld, params: ShakeParams = ShakeParams()) -> Gra
     ]
     for name, target_of, scale in stages:
         if not move(target_of, scale * params.stage_seconds):
-            return _result(level, worst)
+            return _result(level, worst, params)
         level = name
     current = 0.0
     for angle in (turn, -turn, 0.0):  # +120°, through to −120°, back
         if not move(lambda s, a=angle, c=current: carried @ se3.from_euler6([0, 0, c + s * (a - c), 0, 0, 0]),
                     params.stage_seconds * abs(angle - current) / turn):
-            return _result(level, worst)
+            return _result(level, worst, params)
         current = angle
     level = "rotated"
     for axis in (0, 1):
@@ -91,9 +91,9 @@ def physical_test(world: GraspWorld, params: ShakeParams = ShakeParams()) -> Gra
         for _ in range(int(params.stage_seconds * 60)):
             world.push_object(direction, 1.0 / 60.0)
             if not still_held():
-                return _result(level, worst)
-    return _result("pushed", worst)
+                return _result(level, worst, params)
+    return _result("pushed", worst, params)
 
 
-def _result(level: str, worst: list[float]) -> GraspOutcome:
-    return GraspOutcome(level, LEVELS.index(level) >= STABLE_LEVEL, worst[0], worst[1])
+def _result(level: str, worst: list[float], params: ShakeParams) -> GraspOutcome:
+    return GraspOutcome(level, LEVELS.index(level) >= LEVELS.index(params.stable_level), worst[0], worst[1])

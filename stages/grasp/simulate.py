@@ -25,6 +25,7 @@ from stages.common import se3
 from stages.common.mcap_io import RecordingWriter
 from stages.grasp import hand
 from stages.grasp.episode import GraspEpisode, GraspSetup, run_grasp
+from stages.grasp.exploration import EXPLORATIONS, seeds_of
 from stages.grasp.objects import grasp_object, object_label
 from stages.grasp.physical_test import ShakeParams
 from stages.grasp.tactile import TactileParams
@@ -68,6 +69,7 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
     wanted = {True: stable, False: unstable}
     counts = {"attempts": 0, "misses": 0, "stable": 0, "unstable": 0}
     worlds: dict[float, GraspWorld] = {}
+    seeds = seeds_of(object, strategy) if strategy in EXPLORATIONS else ()
     try:
         with RecordingWriter(path) as rec:
             rec.metadata("grasps", {"object": object, "strategy": strategy, "shard": str(shard), "seed": str(seed),
@@ -84,7 +86,7 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
                 scale = float(scales[rng.integers(len(scales))])
                 if scale not in worlds:
                     worlds[scale] = GraspWorld(grasp_object(object, scale), params, pads)
-                episode = run_grasp(worlds[scale], strategy, rng, grasp_setup, shaking)
+                episode = run_grasp(worlds[scale], strategy, rng, grasp_setup, shaking, seeds)
                 if episode is None:
                     counts["misses"] += 1
                     continue

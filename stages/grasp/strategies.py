@@ -24,7 +24,7 @@ import numpy as np
 from schemas.errors import InputError
 from stages.common import se3
 
-STRATEGIES = ("spherical", "side", "top", "box")
+STRATEGIES = ("spherical", "side", "top", "box", "explore", "edge")  # the last two: `stages.grasp.exploration`
 # The paper's strategies per object (lines 886–898): the bottles as the cylinder, the rest spherical.
 PAPER_STRATEGIES = {"sphere": ("spherical",), "cylinder": ("top", "side"), "box": ("box",),
                     "bottle": ("top", "side"), "hamburger_sauce": ("top", "side")}
@@ -74,7 +74,7 @@ def plan_grasp(strategy: str, T_world_object: np.ndarray, half_extents: np.ndarr
     Args:
         half_extents: the object's bounding box in its frame (the box strategy's longest axis).
     """
-    if strategy not in STRATEGIES:
+    if strategy not in STRATEGIES[:4]:
         raise InputError(f"unknown grasp strategy '{strategy}' (known: {', '.join(STRATEGIES)})",
                          source="config", field="strategies")
     proximal, distal = rng.uniform(*PROXIMAL_RANGE), rng.uniform(*DISTAL_RANGE)

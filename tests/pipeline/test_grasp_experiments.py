@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from pipeline import config as configlib
-from pipeline.configs import GraspExpConfig, GraspSamplesConfig
+from pipeline.configs import GraspExpConfig, GraspKlrConfig, GraspSamplesConfig
 from pipeline.engine import run_flow
 from pipeline.grasp_report import directions, paper_comparison, paper_tables
 from schemas.errors import InputError
@@ -158,6 +158,21 @@ def test_the_samples_flow_draws_its_sizes_from_a_run_folder(tmp_path):
     assert (out / "figures" / "grasp_learning.png").is_file()
     with pytest.raises(InputError, match="field 'sizes'"):
         configlib.resolve(GraspSamplesConfig, overrides=["sizes=[50,300]"]).validate()
+
+
+def test_the_klr_flow_explores_seed_grasps_and_a_box_edge_and_labels_by_the_lift(tmp_path):
+    config = configlib.to_dict(configlib.resolve(GraspKlrConfig, overrides=[
+        "objects=[detergent,box]", "per_class=4", "edge_per_class=4", "shards=1", "folds=2", "max_attempts=60",
+        "classifiers=[klr]"]))
+    out = run_flow("grasp-exp-klr", config, tmp_path / "run", show_progress=False)
+    grasps = pd.read_parquet(out / "tables" / "grasps.parquet")
+    assert dict(grasps.groupby("object")["strategy"].first()) == {"box": "edge", "detergent": "explore"}
+    assert (grasps["stable"] == grasps["level"].isin(["lifted", "transported", "rotated", "pushed"])).all()
+    summary = pd.read_parquet(out / "tables" / "grasp_summary.parquet")
+    assert set(summary["features"]) == {"tactile", "pose", "tactile+pose"}
+    assert "IROS Table I" in (out / "report.md").read_text()
+    with pytest.raises(InputError, match="seed grasps for detergent, coffee_pot only"):
+        configlib.resolve(GraspKlrConfig, overrides=["objects=[cylinder]"]).validate()
 
 
 def test_the_hmm_structure_is_both_numbers_or_neither():

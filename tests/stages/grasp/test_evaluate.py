@@ -38,3 +38,14 @@ def test_an_unknown_classifier_or_feature_set_is_a_one_line_error():
         check_classifier("knn", "tactile")
     with pytest.raises(InputError, match="field 'features'.*adaboost takes"):
         check_classifier("adaboost", "pose")
+
+
+def test_klr_chooses_its_bandwidth_and_regulariser_by_cross_validation_unless_fixed():
+    tuned, inputs = CLASSIFIERS["klr"]("tactile+pose", {})
+    data = synthetic()
+    tuned.fit(inputs(data), data.labels)
+    assert set(tuned.best_params_) == {"sigma_t", "c"}
+    pose_only, _ = CLASSIFIERS["klr"]("pose", {})
+    assert set(pose_only.param_grid) == {"c"}  # no touch in the kernel, no touch bandwidth to choose
+    fixed, _ = CLASSIFIERS["klr"]("tactile", {"sigma_t": 2.0, "c": 0.01})
+    assert not hasattr(fixed, "param_grid")

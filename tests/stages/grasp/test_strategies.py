@@ -59,4 +59,4 @@ def test_pose_noise_moves_the_object_on_the_table_only():
 def test_an_unknown_strategy_names_the_key():
     with pytest.raises(InputError, match="strategies"):
         plan_grasp("pinch", UPRIGHT, BOX, np.random.default_rng(0))
-    assert set(STRATEGIES) == {"spherical", "side", "top", "box"}
+    assert set(STRATEGIES) == {"spherical", "side", "top", "box", "explore", "edge"}
