@@ -39,16 +39,17 @@ def _hmm(topology: str) -> Callable:
 
 KLR_GRID = {"sigma_t": (0.5, 1.0, 2.0, 3.0, 5.0), "c": (0.001, 0.01, 0.1, 1.0)}
 """The IROS paper's cross-validated KLR settings: σ_t between 0.5 and 5, and the regulariser c."""
+KLR_SEARCH_SAMPLES = 300  # the search's folds split at most this many training grasps (the IROS sets: 50–232)
 
 
 def _klr(features, settings):
     """KLR with σ_t (when the kernel has touch) and c chosen by 5-fold cross-validation on the
-    training set, unless `settings` fixes them."""
+    training set (a share of it, past `KLR_SEARCH_SAMPLES` grasps), unless `settings` fixes them."""
     estimator = KernelLogisticRegression(features=_KLR_KERNELS[features], **settings)
     grid = {key: list(values) for key, values in KLR_GRID.items()
             if key not in settings and not (key == "sigma_t" and features == "pose")}
     if grid:
-        estimator = GridSearchCV(estimator, grid, cv=InnerFolds())
+        estimator = GridSearchCV(estimator, grid, cv=InnerFolds(max_samples=KLR_SEARCH_SAMPLES))
     return estimator, lambda data: data.touch_and_pose()
 
 

@@ -49,3 +49,15 @@ def test_klr_chooses_its_bandwidth_and_regulariser_by_cross_validation_unless_fi
     assert set(pose_only.param_grid) == {"c"}  # no touch in the kernel, no touch bandwidth to choose
     fixed, _ = CLASSIFIERS["klr"]("tactile", {"sigma_t": 2.0, "c": 0.01})
     assert not hasattr(fixed, "param_grid")
+
+
+def test_inner_folds_fit_small_training_sets_and_subsample_large_ones():
+    from stages.grasp.folds import InnerFolds
+
+    small = np.array([0, 0, 0, 1, 1, 1])
+    assert InnerFolds(5).get_n_splits(y=small) == 3  # the rarer class has three members
+    large = np.array([0] * 700 + [1] * 300)
+    splits = list(InnerFolds(5, max_samples=200).split(np.zeros(1000), large))
+    used = np.concatenate([test for _, test in splits])
+    assert len(splits) == 5 and len(used) == len(set(used)) == 200  # each drawn sample tested once
+    assert large[used].mean() == pytest.approx(0.3)  # stratified
