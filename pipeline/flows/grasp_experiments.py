@@ -29,14 +29,16 @@ def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
               "grasps": [tables["tables/grasps.parquet"]]}
     tests = [(classifier, features) for classifier in config.classifiers
              for features in config.features or FEATURE_SETS[classifier] if features in FEATURE_SETS[classifier]]
-    structures = hmm_structures(ctx, config, inputs, tests)
+    objects = list(config.objects)  # of a `--from` run's grasps, those the config names
+    structures = hmm_structures(ctx, config, inputs, tests, objects)
     handles = []
     for experiment in config.experiments:
         for classifier, features in tests:
             handles.append(ctx.submit(
                 f"evaluate-grasps[{experiment}/{classifier}/{features}]", evaluate_grasps,
                 {"experiment": experiment, "classifier": classifier, "features": features, "folds": config.folds,
-                 "seed": config.seed, "sizes": list(config.sizes) if experiment == "samples" else [],
+                 "seed": config.seed, "objects": objects,
+                 "sizes": list(config.sizes) if experiment == "samples" else [],
                  "settings": structures.get((classifier, features), {})}, inputs))
     parts = [path for output in ctx.wait(handles, label="evaluate-grasps") for path in output.values()]
     ctx.run("grasp-summary", summarise_grasps, {"title": TITLES.get(ctx.flow, "Grasp stability")},
@@ -44,7 +46,7 @@ def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
              "scores": [p for p in parts if p.name.startswith("grasp_scores-")]})
 
 
-def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests: list) -> dict:
+def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests: list, objects: list[str]) -> dict:
     """(classifier, features) → the HMM pair's states and mixtures: the config's, or, when it sets
     none (0), one `select-hmm` stage per HMM classifier and feature set."""
     hmms = [(classifier, features) for classifier, features in tests if classifier in HMM_TOPOLOGIES]
@@ -52,7 +54,7 @@ def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests:
         return {test: {"n_states": config.hmm_states, "n_mix": config.hmm_mix} for test in hmms}
     handles = [ctx.submit(f"select-hmm[{classifier}/{features}]", select_hmm,
                           {"topology": HMM_TOPOLOGIES[classifier], "features": features, "seed": config.seed,
-                           "per_class": config.hmm_select_per_class}, inputs)
+                           "objects": objects, "per_class": config.hmm_select_per_class}, inputs)
                for classifier, features in hmms]
     chosen = {}
     for test, output in zip(hmms, ctx.wait(handles, label="select-hmm") if handles else []):

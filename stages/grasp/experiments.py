@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import read_table, write_table
 from stages.grasp.evaluate import fit_and_score
@@ -21,10 +22,10 @@ __all__ = ["EXPERIMENTS", "evaluate_grasps", "select_hmm", "summarise", "summari
 
 
 def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier: str, features: str, folds: int,
-                    seed: int, sizes: list[int] | None = None, settings: dict | None = None) -> dict:
-    """Every test of `experiment` for one classifier and feature set, into
+                    seed: int, objects: list[str], sizes: list[int] | None = None, settings: dict | None = None) -> dict:
+    """Every test of `experiment` for one classifier and feature set on the grasps of `objects`, into
     `parts/grasp_results-EXPERIMENT-CLASSIFIER-FEATURES.parquet` and, grasp by grasp, `parts/grasp_scores-….parquet`."""
-    data = _load(inputs)
+    data = _load(inputs, objects)
     rows, scores = [], []
     for test in splits(data, experiment, folds, seed, tuple(sizes or ())):
         result = fit_and_score(classifier, features, data.subset(test.train), data.subset(test.test), settings)
@@ -39,14 +40,14 @@ def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier:
     return {"tests": len(rows), "mean rate": float(np.mean([r["rate"] for r in rows]))}
 
 
-def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, seed: int,
+def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, seed: int, objects: list[str],
                per_class: int = 100) -> dict:
     """The HMM pair's states and mixtures for one topology and feature set, by the lowest equal
     error rate on a held-out fifth (the papers chose one setting per data set), into
     `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate. The twenty pairs are
     judged on at most `per_class` grasps of each class, drawn at random: on the full data the
     choice would take most of an experiment's time."""
-    data = _load(inputs)
+    data = _load(inputs, objects)
     rng = np.random.default_rng(seed)
     drawn = np.sort(np.concatenate([rng.permutation(np.flatnonzero(data.labels == label))[:per_class]
                                     for label in (0, 1)]))
@@ -62,10 +63,17 @@ def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, see
     return {"states": states, "mixtures": mixtures, "grasps": len(drawn)}
 
 
-def _load(inputs: dict) -> GraspData:
+def _load(inputs: dict, objects: list[str]) -> GraspData:
+    """The grasps of `objects` (as the config names them, and so the grasps table)."""
     [sequences_path], [grasps_path] = inputs["grasp_sequences"], inputs["grasps"]
-    return grasp_data(read_table(sequences_path, "grasp_sequences"), read_table(grasps_path, "grasps"),
+    data = grasp_data(read_table(sequences_path, "grasp_sequences"), read_table(grasps_path, "grasps"),
                       source=str(grasps_path.parent))
+    recorded = set(data.grasps["object"])
+    missing = [name for name in objects if name not in recorded]
+    if missing:
+        raise InputError(f"no grasps of '{missing[0]}' were recorded (recorded: {', '.join(sorted(recorded))})",
+                         source="config", field="objects")
+    return data.subset(data.grasps["object"].isin(objects).to_numpy())
 
 
 def summarise_grasps(out_dir: Path, inputs: dict, *, title: str) -> dict:

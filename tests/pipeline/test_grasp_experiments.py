@@ -148,7 +148,7 @@ def test_a_small_run_writes_the_results_the_summary_and_the_figures(tmp_path):
     assert "| known | mean | own |" in report and "TRO Table II" in report and "known > unknown (adaboost" in report
 
 
-def test_the_samples_flow_draws_its_sizes_from_a_run_folder(tmp_path):
+def test_the_samples_flow_draws_its_sizes_and_a_run_folder_is_tested_on_the_configs_objects(tmp_path):
     sim = configlib.to_dict(configlib.resolve(GraspSamplesConfig, overrides=[
         "objects=[box]", "strategies=[side]", "per_class=4", "shards=1", "folds=2", "sizes=[4,8]",
         "classifiers=[adaboost]"]))
@@ -156,6 +156,9 @@ def test_the_samples_flow_draws_its_sizes_from_a_run_folder(tmp_path):
     summary = pd.read_parquet(out / "tables" / "grasp_summary.parquet")
     assert sorted(summary.loc[summary["node"] == "box", "samples"]) == [4, 4, 8, 8]  # two feature sets
     assert (out / "figures" / "grasp_learning.png").is_file()
+    with pytest.raises(InputError, match="field 'objects'.*no grasps of 'cone' were recorded \\(recorded: box\\)"):
+        run_flow("grasp-exp-samples", {**sim, "objects": ["box", "cone"]}, tmp_path / "again", from_dir=out,
+                 show_progress=False)
     with pytest.raises(InputError, match="field 'sizes'"):
         configlib.resolve(GraspSamplesConfig, overrides=["sizes=[50,300]"]).validate()
 
@@ -178,3 +181,4 @@ def test_the_klr_flow_explores_seed_grasps_and_a_box_edge_and_labels_by_the_lift
 def test_the_hmm_structure_is_both_numbers_or_neither():
     with pytest.raises(InputError, match="hmm_mix"):
         configlib.resolve(GraspExpConfig, overrides=["hmm_states=3"]).validate()
+
