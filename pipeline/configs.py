@@ -5,6 +5,7 @@ Keys given here are contracts (`--set trials=90`, `--set object=polyflap`, `--se
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -342,20 +343,26 @@ class GraspExpConfig(GraspSimConfig):
             raise InputError("no classifier takes these feature sets", source="config", field="features")
         if self.folds < 2:
             raise InputError("must be at least 2", source="config", field="folds")
-        if self.per_class < self.folds:
-            raise InputError(f"needs at least folds={self.folds} grasps per class", source="config", field="per_class")
+        _check_per_class(self.per_class, self.folds, "per_class")
         if self.hmm_states < 0 or self.hmm_mix < 0 or bool(self.hmm_states) != bool(self.hmm_mix):
             raise InputError("set both (at least 1 each) or neither (0: chosen by equal error rate)",
                              source="config", field="hmm_states" if self.hmm_states < 0 else "hmm_mix")
         if self.hmm_select_per_class < 5:
             raise InputError("must be at least 5", source="config", field="hmm_select_per_class")
         if "samples" in self.experiments:
-            if not self.sizes or any(size < 2 * self.folds or size % 2 for size in self.sizes):
-                raise InputError(f"needs even sizes of at least 2 × folds = {2 * self.folds}", source="config",
-                                 field="sizes")
+            if not self.sizes or any(size % 2 for size in self.sizes):
+                raise InputError("needs even sizes (half stable, half unstable)", source="config", field="sizes")
+            _check_per_class(min(self.sizes) // 2, self.folds, "sizes")
             if max(self.sizes) > 2 * self.per_class:
                 raise InputError(f"size {max(self.sizes)} needs per_class ≥ {max(self.sizes) // 2}", source="config",
                                  field="sizes")
+
+
+def _check_per_class(count: int, folds: int, key: str) -> None:
+    """Every training fold must hold two grasps of each class, for the classifiers' own inner folds."""
+    if count < folds or count - math.ceil(count / folds) < 2:
+        raise InputError(f"{count} grasps per class leave fewer than 2 of a class in a training fold of "
+                         f"{folds}-fold cross-validation", source="config", field=key)
 
 
 @dataclass(frozen=True)
@@ -382,9 +389,7 @@ class GraspKlrConfig(GraspExpConfig):
 
     def validate(self) -> None:
         super().validate()
-        if self.edge_per_class < self.folds:
-            raise InputError(f"needs at least folds={self.folds} grasps per class", source="config",
-                             field="edge_per_class")
+        _check_per_class(self.edge_per_class, self.folds, "edge_per_class")
 
 
 @dataclass(frozen=True)

@@ -109,12 +109,15 @@ def directions(summary: pd.DataFrame) -> str:
             lines.append(_verdict(f"more samples not worse ({pair}: {curve['samples'].iloc[0]} → "
                                   f"{curve['samples'].iloc[-1]} grasps)", curve["rate"].iloc[-1] - curve["rate"].iloc[0],
                                   curve["rate"].iloc[0], curve["rate"].iloc[-1]))
-        transfer = means[(means["experiment"] == "primitive") & (means["classifier"] == classifier)
-                         & (means["features"] == features)].set_index("trained_on")["rate"]
-        if "own" in transfer and len(transfer) > 1:
-            best = transfer.drop("own").idxmax()
-            lines.append(_verdict(f"the object's own data beat a primitive's ({pair}: own vs best, {best})",
-                                  transfer["own"] - transfer[best], transfer["own"], transfer[best]))
+        tests = summary[(summary["experiment"] == "primitive") & (summary["classifier"] == classifier)
+                        & (summary["features"] == features) & (summary["node"] != "mean")]
+        own = tests[tests["trained_on"] == "own"].set_index("node")["rate"]
+        transfers = tests[(tests["trained_on"] != "own") & tests["node"].isin(own.index)]
+        if len(transfers):
+            better = int(np.sum(own[transfers["node"]].to_numpy() > transfers["rate"].to_numpy()))
+            lines.append(_verdict(f"a natural object's own data beat a primitive's ({pair}: in {better} of "
+                                  f"{len(transfers)} transfers; mean own vs transferred)", better / len(transfers) - 0.5,
+                                  float(own[transfers["node"]].mean()), float(transfers["rate"].mean())))
     klr = summary[(summary["classifier"] == "klr") & (summary["trained_on"] == "own")
                   & (summary["experiment"] == "known")]
     for node in sorted(set(klr["node"])):

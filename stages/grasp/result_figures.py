@@ -15,10 +15,7 @@ from sklearn.metrics import auc, roc_curve
 
 from stages.common.figures import save_figure
 from stages.common.rerun_log import Recording
-from stages.grasp.splits import EXPERIMENTS
-
-HEADLINE_NODES = ("mean", "all", "root", "level2_mean", "level3_mean")
-
+from stages.grasp.splits import EXPERIMENTS, RANDOM_APPROACH
 
 def plot_results(summary: pd.DataFrame, scores: pd.DataFrame, out_dir: Path, title: str) -> list[Path]:
     """Every figure that applies, in `figures/`; all of them also in `rerun/grasp_results.rrd`."""
@@ -45,33 +42,52 @@ def _series(frame: pd.DataFrame) -> list[tuple[str, str]]:
 
 
 def rates_figure(summary: pd.DataFrame, title: str):
-    """The headline rates (means over nodes, pooled and root nodes) of each experiment, per
-    classifier and feature set."""
+    """The rates the papers' tables quote, one panel per kind of experiment: known / unknown / all
+    (means over objects, pooled), the hierarchy's nodes and level means, the primitives' mean over
+    the natural objects they judge; bars per classifier and feature set."""
     import matplotlib.pyplot as plt
 
-    shown = summary[summary["node"].isin(HEADLINE_NODES) & (summary["experiment"] != "samples")]
-    if shown.empty:  # only the learning curve ran: its largest size
-        samples = summary[summary["experiment"] == "samples"]
-        shown = samples[(samples["node"] == "mean") & (samples["samples"] == samples["samples"].max())]
-    pairs = _series(shown)
-    groups = list(shown[["experiment", "node", "trained_on"]].drop_duplicates().itertuples(index=False, name=None))
-    groups.sort(key=lambda g: (EXPERIMENTS.index(g[0]), g[1], g[2]))
-    figure, axes = plt.subplots(figsize=(max(6.0, 1.2 * len(pairs) + 0.25 * len(groups) * len(pairs) + 2.0), 4.2))
-    width = 0.8 / max(1, len(groups))
-    for k, (experiment, node, trained_on) in enumerate(groups):
-        rows = shown[(shown["experiment"] == experiment) & (shown["node"] == node)
-                     & (shown["trained_on"] == trained_on)].set_index(["classifier", "features"])
-        rates = [rows["rate"].get(pair, np.nan) for pair in pairs]
-        label = experiment if node == "mean" and trained_on in ("own", "others") else f"{experiment}: {node}" + (
-            f" ← {trained_on}" if trained_on not in ("own", "others", "all") else "")
-        axes.bar(np.arange(len(pairs)) + (k - (len(groups) - 1) / 2) * width, rates, width, label=label)
-    axes.set_xticks(np.arange(len(pairs)), [f"{c}\n{f}" for c, f in pairs], fontsize=8)
-    axes.set_ylim(0.0, 1.0)
-    axes.axhline(0.5, color="grey", linewidth=0.8, linestyle=":")
-    axes.set_ylabel("correct classification rate")
-    axes.set_title(title)
-    axes.legend(fontsize=7, ncol=max(1, len(groups) // 8 + 1))
+    panels = []
+    objects = summary[summary["experiment"].isin(["known", "unknown", "all"]) & summary["node"].isin(["mean", "all"])]
+    if len(objects):
+        panels.append(("objects", objects, [e for e in EXPERIMENTS if e in set(objects["experiment"])],
+                       lambda rows, x: rows[rows["experiment"] == x]))
+    hierarchy = summary[summary["experiment"] == "hierarchy"]
+    if len(hierarchy):
+        order = sorted(set(hierarchy["node"]), key=lambda n: (n.startswith("level"), _level_order(n), n))
+        panels.append(("hierarchy", hierarchy, order, lambda rows, x: rows[rows["node"] == x]))
+    primitive = summary[(summary["experiment"] == "primitive") & (summary["node"] == "mean")]
+    if len(primitive):
+        order = ["own"] + sorted(set(primitive["trained_on"]) - {"own"})
+        panels.append(("primitive: mean over the natural objects, by training node", primitive, order,
+                       lambda rows, x: rows[rows["trained_on"] == x]))
+    if not panels:  # only the learning curve ran: its largest size
+        samples = summary[(summary["experiment"] == "samples") & (summary["node"] == "mean")]
+        largest = samples[samples["samples"] == samples["samples"].max()]
+        panels.append((f"samples: {largest['samples'].max()} grasps", largest, ["samples"],
+                       lambda rows, x: rows))
+    widths = [max(4.0, 0.5 * len(xs) * max(1, len(_series(rows))) ** 0.5 + 2.0) for _, rows, xs, _ in panels]
+    figure, axes = plt.subplots(len(panels), 1, figsize=(max(widths), 3.6 * len(panels)), squeeze=False)
+    for ax, (name, rows, xs, pick) in zip(axes[:, 0], panels):
+        pairs = _series(rows)
+        width = 0.8 / max(1, len(pairs))
+        for k, (classifier, features) in enumerate(pairs):
+            mine = rows[(rows["classifier"] == classifier) & (rows["features"] == features)]
+            rates = [pick(mine, x)["rate"].mean() if len(pick(mine, x)) else np.nan for x in xs]
+            ax.bar(np.arange(len(xs)) + (k - (len(pairs) - 1) / 2) * width, rates, width,
+                   label=f"{classifier} {features}")
+        ax.set_xticks(np.arange(len(xs)), xs, fontsize=8, rotation=30 if len(xs) > 6 else 0)
+        ax.set_ylim(0.0, 1.0)
+        ax.axhline(0.5, color="grey", linewidth=0.8, linestyle=":")
+        ax.set_ylabel("correct classification rate")
+        ax.set_title(name, fontsize=9)
+        ax.legend(fontsize=7, ncol=min(3, len(pairs)))
+    figure.suptitle(title)
     return figure
+
+
+def _level_order(node: str) -> int:
+    return 0 if node == "root" else 1 if node.endswith("/" + RANDOM_APPROACH) or node == "level2_mean" else 2
 
 
 def learning_figure(summary: pd.DataFrame):
@@ -97,14 +113,17 @@ def learning_figure(summary: pd.DataFrame):
 
 
 def roc_figure(scores: pd.DataFrame):
-    """ROC curves of each experiment (every test grasp of its tests pooled), one curve per
-    classifier and feature set, with the area under it; a stable grasp judged stable is a true positive."""
+    """ROC curves of each experiment (every test grasp of its tests pooled; for `primitive`, of the
+    transfer tests only), one curve per classifier and feature set, with the area under it; a
+    stable grasp judged stable is a true positive."""
     import matplotlib.pyplot as plt
 
     experiments = [e for e in EXPERIMENTS if e in set(scores["experiment"])]
     figure, axes = plt.subplots(1, len(experiments), figsize=(3.8 * len(experiments), 3.8), squeeze=False)
     for ax, experiment in zip(axes[0], experiments):
         here = scores[scores["experiment"] == experiment]
+        if experiment == "primitive":
+            here = here[here["trained_on"] != "own"]
         for classifier, features in _series(here):
             rows = here[(here["classifier"] == classifier) & (here["features"] == features)]
             if rows["stable"].nunique() < 2:

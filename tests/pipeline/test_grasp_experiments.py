@@ -150,17 +150,19 @@ def test_a_small_run_writes_the_results_the_summary_and_the_figures(tmp_path):
 
 def test_the_samples_flow_draws_its_sizes_and_a_run_folder_is_tested_on_the_configs_objects(tmp_path):
     sim = configlib.to_dict(configlib.resolve(GraspSamplesConfig, overrides=[
-        "objects=[box]", "strategies=[side]", "per_class=4", "shards=1", "folds=2", "sizes=[4,8]",
+        "objects=[box]", "strategies=[side]", "per_class=6", "shards=1", "folds=2", "sizes=[8,12]",
         "classifiers=[adaboost]"]))
     out = run_flow("grasp-exp-samples", sim, tmp_path / "run", show_progress=False)
     summary = pd.read_parquet(out / "tables" / "grasp_summary.parquet")
-    assert sorted(summary.loc[summary["node"] == "box", "samples"]) == [4, 4, 8, 8]  # two feature sets
+    assert sorted(summary.loc[summary["node"] == "box", "samples"]) == [8, 8, 12, 12]  # two feature sets
     assert (out / "figures" / "grasp_learning.png").is_file()
     with pytest.raises(InputError, match="field 'objects'.*no grasps of 'cone' were recorded \\(recorded: box\\)"):
         run_flow("grasp-exp-samples", {**sim, "objects": ["box", "cone"]}, tmp_path / "again", from_dir=out,
                  show_progress=False)
     with pytest.raises(InputError, match="field 'sizes'"):
         configlib.resolve(GraspSamplesConfig, overrides=["sizes=[50,300]"]).validate()
+    with pytest.raises(InputError, match="field 'per_class'.*fewer than 2 of a class in a training fold"):
+        configlib.resolve(GraspExpConfig, overrides=["per_class=3", "folds=2"]).validate()
 
 
 def test_the_klr_flow_explores_seed_grasps_and_a_box_edge_and_labels_by_the_lift(tmp_path):
