@@ -67,8 +67,8 @@ def _parts(name: str) -> tuple[list[Part], float, tuple[float, float, float]]:
         return [_cylinder(0.035, 0.12, 0.0)], 0.25, (0.2, 0.7, 0.3)
     if name == "sphere":
         return [_mesh(_sphere_points(0.04), _at(z=0.04))], 0.2, (0.8, 0.2, 0.2)
-    if name == "cone":
-        return [_mesh(_frustum(0.045, 0.0, 0.12), _at())], 0.15, (0.9, 0.6, 0.1)
+    if name == "cone":  # truncated: a pointed cone squeezed from the side slips up out of any grip
+        return [_mesh(_frustum(0.045, 0.02, 0.12), _at())], 0.15, (0.9, 0.6, 0.1)
     if name == "bottle":  # body, shoulder, neck
         return [_cylinder(0.035, 0.16, 0.0), _cylinder(0.024, 0.03, 0.16), _cylinder(0.013, 0.05, 0.19)], \
             0.35, (0.3, 0.6, 0.3)
