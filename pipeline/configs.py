@@ -83,9 +83,10 @@ class DemoConfig(PushRecordingConfig):
     track_camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True, width=320, height=240,
                                                                             focal_px=262.5))
     trackers: tuple[str, ...] = ("static", "learned", "pure_prediction")
-    grasps: bool = True  # also record and extract a few grasps (the `grasp` section)
-    grasp: GraspSimConfig = field(default_factory=lambda: GraspSimConfig(
-        objects=("cylinder",), strategies=("side",), per_class=2, shards=1, max_attempts=100))
+    grasps: bool = True  # also record, extract and classify a few grasps (the `grasp` section)
+    grasp: GraspExpConfig = field(default_factory=lambda: GraspExpConfig(
+        objects=("cylinder",), strategies=("side",), per_class=4, shards=1, max_attempts=200, folds=2,
+        experiments=("known",), classifiers=("adaboost", "klr"), features=("tactile+joints", "tactile+pose")))
 
     def validate(self) -> None:
         super().validate()

@@ -6,6 +6,7 @@ from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.checks import grasp_recordings_in, has_camera
 from pipeline.configs import DemoConfig
 from pipeline.flows.evaluation import evaluate_predictors
+from pipeline.flows.grasp_experiments import classify_grasps
 from pipeline.flows.grasping import grasp_sim
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.flows.tracking import track_and_summarise
@@ -19,7 +20,8 @@ TRACK_ID = 1_000_000  # the camera push's trial id, apart from the forward model
 def demo(ctx: RunContext, config: DemoConfig) -> None:
     """simulate (and one camera push) → extract → fit and evaluate the forward models (product of
     experts, LWPR, physics, references) → track the camera push with and without the learned
-    model → a few balanced grasps of a cylinder, recorded and extracted → report."""
+    model → a few balanced grasps of a cylinder, recorded, extracted and classified by stability
+    (cross-validated AdaBoost and KLR) → report."""
     blueprint = FLOW_BLUEPRINTS["demo"]
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
@@ -41,5 +43,5 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     if filmed and trackers:
         track_and_summarise(ctx, "demo", {"demo": (filmed, model)}, trackers=trackers, seed=config.seed)
     if config.grasps and (ctx.from_dir is None or grasp_recordings_in(ctx.from_dir)):
-        grasp_sim(ctx, config.grasp)
+        classify_grasps(ctx, grasp_sim(ctx, config.grasp), config.grasp, "Grasp stability of the demo's grasps")
 

@@ -24,7 +24,11 @@ def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
     """grasps (simulated, or `--from` recordings) → extract → select-hmm[CLASSIFIER/FEATURES] (unless
     the config fixes the HMM structure) → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES] for each of
     the config's experiments, fanned out → grasp-summary → report."""
-    tables = grasp_sim(ctx, config)
+    classify_grasps(ctx, grasp_sim(ctx, config), config, TITLES.get(ctx.flow, "Grasp stability"))
+
+
+def classify_grasps(ctx: RunContext, tables: dict, config: GraspExpConfig, title: str) -> None:
+    """The config's experiments on extracted grasp `tables`: select-hmm, evaluate-grasps, grasp-summary."""
     inputs = {"grasp_sequences": [tables["tables/grasp_sequences.parquet"]],
               "grasps": [tables["tables/grasps.parquet"]]}
     tests = [(classifier, features) for classifier in config.classifiers
@@ -41,7 +45,7 @@ def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
                  "sizes": list(config.sizes) if experiment == "samples" else [],
                  "settings": structures.get((classifier, features), {})}, inputs))
     parts = [path for output in ctx.wait(handles, label="evaluate-grasps") for path in output.values()]
-    ctx.run("grasp-summary", summarise_grasps, {"title": TITLES.get(ctx.flow, "Grasp stability")},
+    ctx.run("grasp-summary", summarise_grasps, {"title": title},
             {"results": [p for p in parts if p.name.startswith("grasp_results-")],
              "scores": [p for p in parts if p.name.startswith("grasp_scores-")]})
 

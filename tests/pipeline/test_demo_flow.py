@@ -15,8 +15,9 @@ from pipeline.flows.demo import TRACK_ID
 from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
-SMALL = ["trials=4", "batch_size=2", "n_points=50", "grasp.per_class=1"]
-GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps"}
+SMALL = ["trials=4", "batch_size=2", "n_points=50"]
+GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps", "evaluate-grasps[known/adaboost/tactile+joints]",
+                "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary"}
 PREDICTORS = DemoConfig().predictors
 
 
@@ -42,7 +43,7 @@ def test_run_folder_has_every_part(first_run):
                  "rerun/evaluate-multi_expert.rrd", "rerun/evaluate-static.rrd", "episodes/track-batch-0002.mcap",
                  "tables/track_summary.parquet", "tables/track_poses.parquet", "rerun/track-demo.rrd",
                  "episodes/grasps-cylinder-side-00.mcap", "tables/grasps.parquet", "tables/grasp_sequences.parquet",
-                 "rerun/grasps.rrd"):
+                 "rerun/grasps.rrd", "tables/grasp_summary.parquet", "rerun/grasp_results.rrd"):
         assert (first_run / part).is_file(), part
     assert {path.name for path in (first_run / "models").iterdir()} == {
         f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")}
@@ -60,7 +61,11 @@ def test_run_folder_has_every_part(first_run):
     assert 0.8 < static["E_av_norm"] < 1.2
     assert "| static |" in (first_run / "report.md").read_text()
     grasps = pd.read_parquet(first_run / "tables" / "grasps.parquet")
-    assert len(grasps) == 2 and grasps["stable"].sum() == 1 and "| cylinder | side |" in (first_run / "report.md").read_text()
+    report = (first_run / "report.md").read_text()
+    assert len(grasps) == 8 and grasps["stable"].sum() == 4 and "| cylinder | side |" in report
+    judged = pd.read_parquet(first_run / "tables" / "grasp_results.parquet")
+    assert set(zip(judged["classifier"], judged["features"])) == {("adaboost", "tactile+joints"), ("klr", "tactile+pose")}
+    assert len(judged) == 2 * 2 and "| known | cylinder | own |" in report  # classifiers x folds
 
 
 def test_second_run_is_all_cache_hits_and_cheap(first_run, tmp_path):
