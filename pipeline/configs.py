@@ -417,8 +417,8 @@ class GraspHierarchyConfig(GraspExpConfig):
     """`grasp-exp-hierarchy`: the information hierarchy on simulated data (TRO Tables IV and IX,
     Fig. 11), and primitives judging natural objects (Tables V and X). The paper's five objects
     under random (spherical), side and top approaches at three scales. The paper drew 3000
-    grasps of each class per object and approach; the default is what two cores simulate in
-    about an hour."""
+    grasps of each class per object and approach; the default draws 100, as many as the real
+    data set has per object (30 times fewer grasps: the simulation is the cost)."""
 
     objects: tuple[str, ...] = ("box", "cylinder", "sphere", "hamburger_sauce", "bottle")
     strategies: tuple[str, ...] = ("spherical", "side", "top")
