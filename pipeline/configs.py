@@ -345,6 +345,8 @@ class GraspExpConfig(GraspSimConfig):
         if self.folds < 2:
             raise InputError("must be at least 2", source="config", field="folds")
         _check_per_class(self.per_class, self.folds, "per_class")
+        if "unknown" in self.experiments and len(self.objects) < 2:
+            raise InputError("the unknown experiment needs two objects or more", source="config", field="objects")
         if self.hmm_states < 0 or self.hmm_mix < 0 or bool(self.hmm_states) != bool(self.hmm_mix):
             raise InputError("set both (at least 1 each) or neither (0: chosen by equal error rate)",
                              source="config", field="hmm_states" if self.hmm_states < 0 else "hmm_mix")
@@ -416,11 +418,17 @@ class GraspPrimitivesConfig(GraspExpConfig):
 class GraspHierarchyConfig(GraspExpConfig):
     """`grasp-exp-hierarchy`: the information hierarchy on simulated data (TRO Tables IV and IX,
     Fig. 11), and primitives judging natural objects (Tables V and X). The paper's five objects
-    under random (spherical), side and top approaches at three scales. The paper drew 3000
+    under a random approach (spherical) and their own strategies, at three scales. The paper drew 3000
     grasps of each class per object and approach; the default draws 100, as many as the real
     data set has per object (30 times fewer grasps: the simulation is the cost)."""
 
     objects: tuple[str, ...] = ("box", "cylinder", "sphere", "hamburger_sauce", "bottle")
-    strategies: tuple[str, ...] = ("spherical", "side", "top")
+    strategies: tuple[str, ...] = ()
     per_class: int = 100
     experiments: tuple[str, ...] = ("hierarchy", "primitive")
+
+    def strategies_of(self, object: str) -> tuple[str, ...]:
+        """The random approach (levels 1 and 2) and the object's own strategies (level 3): the
+        cylinder and the natural objects from the top and the side, the box by the box strategy,
+        the sphere by its two preshapes."""
+        return self.strategies or ("spherical",) + paper_strategies(object)

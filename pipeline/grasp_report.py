@@ -3,7 +3,9 @@ layout, and whether each direction the papers found holds in ours.
 
 The papers' numbers are in `datasets/reference/grasp_paper_tables.csv`, as printed: one row per
 number, with the node it names and our counterpart (`ours`, empty when we have none: the paper's
-deformable cylinder and two of its bottles).
+deformable cylinder and two of its bottles; for Tables I and VI, which only have those, the closest
+of ours). The paper's "box side" and "sphere side" are the box's and the sphere's own level-3
+strategies, ours `box/box` and `sphere/sphere`.
 """
 
 from __future__ import annotations

@@ -70,17 +70,19 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
     """
     world.reset()
     model = world.model
-    if strategy in EXPLORATIONS:
+    if strategy in EXPLORATIONS:  # about a seed, relative to the object's pose as the robot estimates it
         seed = seeds[rng.integers(len(seeds))]
         placement = seed.placement
-        T_nominal = resting_pose(model, placement)
-        plan, centre = explore_plan(strategy, seed, T_nominal, model.half_extents(), rng)
-    else:
+        T_object = offset_pose(resting_pose(model, placement), rng, setup.position_sd, setup.yaw_sd_deg)
+        plan, centre = explore_plan(strategy, seed, T_object, model.half_extents(), rng)
+        standoff = float(rng.uniform(*setup.standoff))
+    else:  # for the nominal pose, while the object stands off it
         placement = setup.placements[0] if len(setup.placements) == 1 else str(rng.choice(setup.placements))
         T_nominal = resting_pose(model, placement)
         plan, centre = plan_grasp(strategy, T_nominal, model.half_extents(), rng), T_nominal[:3, 3]
-    standoff = float(rng.uniform(*setup.standoff))
-    world.place_object(offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg))
+        standoff = float(rng.uniform(*setup.standoff))
+        T_object = offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg)
+    world.place_object(T_object)
     world.step(setup.settle_seconds)
     world.preshape(plan.rotation, plan.proximal, plan.distal)
     T_world_hand = guarded_approach(world, plan, centre, standoff)

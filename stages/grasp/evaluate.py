@@ -95,8 +95,8 @@ def stability_log_odds(estimator, X) -> np.ndarray:
     """(N,) how strongly each grasp is judged stable: the HMM pair's log-likelihood ratio less its
     threshold (equal priors, as the TRO paper), else log P(stable) / P(unstable). Positive means
     judged stable, as `predict` decides; the TRO paper's Fig. 11 plots the negative."""
-    if isinstance(estimator, HMMPairClassifier):
-        return estimator.decision_function(X) - estimator.threshold
+    if isinstance(estimator, HMMPairClassifier):  # −inf against −inf: undecided
+        return np.nan_to_num(estimator.decision_function(X) - estimator.threshold, nan=0.0, posinf=1e12, neginf=-1e12)
     estimator = getattr(estimator, "best_estimator_", estimator)  # a settings search: the model it chose
     if isinstance(estimator, KernelLogisticRegression):  # its log-odds, without the round trip through P
         return estimator.decision_function(X)

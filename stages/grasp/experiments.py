@@ -28,6 +28,9 @@ def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier:
     data = _load(inputs, objects)
     rows, scores = [], []
     for test in splits(data, experiment, folds, seed, tuple(sizes or ())):
+        if len(set(data.labels[test.train])) < 2:
+            raise InputError(f"the {experiment} test of '{test.node}' would train on '{test.trained_on}', whose grasps "
+                             "are all of one class", source="config", field="objects")
         result = fit_and_score(classifier, features, data.subset(test.train), data.subset(test.test), settings)
         keys = {"experiment": experiment, "node": test.node, "trained_on": test.trained_on, "samples": test.samples,
                 "classifier": classifier, "features": features, "fold": test.fold}
@@ -96,8 +99,7 @@ def summarise(results: pd.DataFrame) -> pd.DataFrame:
     keys = ["experiment", "node", "trained_on", "samples", "classifier", "features"]
     per_node = results.groupby(keys, sort=True)["rate"].agg(folds="size", rate="mean", rate_std="std").reset_index()
     pooled = per_node[~per_node["node"].isin(["all", "root"])].copy()
-    pooled["mean_of"] = [f"level{hierarchy_level(node)}_mean" if experiment == "hierarchy" else "mean"
-                         for experiment, node in zip(pooled["experiment"], pooled["node"])]
+    pooled["mean_of"] = [_mean_of(*row) for row in zip(pooled["experiment"], pooled["node"], pooled["trained_on"])]
     # the mean of a transfer test is over nodes of different sizes
     pooled["samples"] = np.where(pooled["experiment"] == "samples", pooled["samples"], 0)
     mean = pooled.groupby(["experiment", "mean_of", "trained_on", "samples", "classifier", "features"], sort=True)[
@@ -105,3 +107,13 @@ def summarise(results: pd.DataFrame) -> pd.DataFrame:
     summary = pd.concat([per_node, mean[per_node.columns]], ignore_index=True)
     summary["rate_std"] = summary["rate_std"].fillna(0.0)
     return summary
+
+
+def _mean_of(experiment: str, node: str, trained_on: str) -> str:
+    """Which mean a node's rate joins: its hierarchy level's; for a natural object's own rate in
+    the primitive experiment, its strategy's (each primitive judges one strategy); else `mean`."""
+    if experiment == "hierarchy":
+        return f"level{hierarchy_level(node)}_mean"
+    if experiment == "primitive" and trained_on == "own" and "/" in node:
+        return "mean/" + node.split("/", 1)[1]
+    return "mean"

@@ -8,9 +8,12 @@ axis uniformly. The seeds are the paper's: the detergent bottle at half height a
 end, standing and lying; the coffee pot at three heights standing and in the middle lying
 (standing objects are grasped from the side, lying ones from above).
 
-`edge`: the box lying on its side, grasped from above at a point drawn uniformly along its top
-face's long axis from the middle to the end, the wrist as demonstrated (no turn): the paper's
-50 grasps along the top edge of a box.
+`edge`: the box standing, grasped from above across its top face's narrow side, at a point drawn
+uniformly along the face's long side from the middle to the end, the wrist as demonstrated (no
+turn): the paper's 50 grasps along the top edge of a box.
+
+Both plan on the object's pose as the robot estimates it (the true pose: the papers' robot
+tracked the object), so the grasps tried are those drawn.
 """
 
 from __future__ import annotations

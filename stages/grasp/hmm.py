@@ -32,6 +32,10 @@ from sklearn.mixture import GaussianMixture
 from sklearn.preprocessing import StandardScaler
 
 TOPOLOGIES = ("left_to_right", "ergodic")
+EMPTY_COMPONENT_PRIORS = {"weights_prior": 1.001, "means_weight": 1e-3, "covars_prior": 0.0, "covars_weight": 1e-3}
+"""Faint priors on the mixtures (a thousandth of an observation each), so that Baum–Welch keeps a
+mixture component no observation falls in finite instead of dividing zero by zero; hmmlearn's
+defaults are none. The transition and start priors stay flat, keeping the left-to-right zeros."""
 
 
 class HMMPairClassifier(ClassifierMixin, BaseEstimator):
@@ -121,7 +125,8 @@ class HMMPairClassifier(ClassifierMixin, BaseEstimator):
         startprob = np.full(self.n_states, 1.0 / self.n_states) if self.topology == "ergodic" else \
             np.eye(self.n_states)[0]
         model = GMMHMM(n_components=self.n_states, n_mix=self.n_mix, covariance_type="diag", tol=self.tol,
-                       n_iter=self.n_iter, init_params="", params="stmcw", random_state=self.random_state)
+                       n_iter=self.n_iter, init_params="", params="stmcw", random_state=self.random_state,
+                       **EMPTY_COMPONENT_PRIORS)
         d = observations.shape[1]
         model.means_ = np.empty((self.n_states, self.n_mix, d))
         model.covars_ = np.empty((self.n_states, self.n_mix, d))

@@ -15,7 +15,7 @@ from sklearn.metrics import auc, roc_curve
 
 from stages.common.figures import save_figure
 from stages.common.rerun_log import Recording
-from stages.grasp.splits import EXPERIMENTS, RANDOM_APPROACH
+from stages.grasp.splits import EXPERIMENTS, hierarchy_level
 
 def plot_results(summary: pd.DataFrame, scores: pd.DataFrame, out_dir: Path, title: str) -> list[Path]:
     """Every figure that applies, in `figures/`; all of them also in `rerun/grasp_results.rrd`."""
@@ -54,13 +54,15 @@ def rates_figure(summary: pd.DataFrame, title: str):
                        lambda rows, x: rows[rows["experiment"] == x]))
     hierarchy = summary[summary["experiment"] == "hierarchy"]
     if len(hierarchy):
-        order = sorted(set(hierarchy["node"]), key=lambda n: (n.startswith("level"), _level_order(n), n))
+        order = sorted(set(hierarchy["node"]), key=lambda n: (n.startswith("level"), hierarchy_level(n), n))
         panels.append(("hierarchy", hierarchy, order, lambda rows, x: rows[rows["node"] == x]))
-    primitive = summary[(summary["experiment"] == "primitive") & (summary["node"] == "mean")]
-    if len(primitive):
-        order = ["own"] + sorted(set(primitive["trained_on"]) - {"own"})
+    primitive = summary[(summary["experiment"] == "primitive") & summary["node"].str.startswith("mean")].copy()
+    if len(primitive):  # the natural objects' own rates: per strategy when the data mix them
+        primitive["model"] = np.where(primitive["trained_on"] == "own", primitive["node"].str.replace("mean", "own"),
+                                      primitive["trained_on"])
+        order = sorted(set(primitive["model"]), key=lambda m: (not m.startswith("own"), m))
         panels.append(("primitive: mean over the natural objects, by training node", primitive, order,
-                       lambda rows, x: rows[rows["trained_on"] == x]))
+                       lambda rows, x: rows[rows["model"] == x]))
     if not panels:  # only the learning curve ran: its largest size
         samples = summary[(summary["experiment"] == "samples") & (summary["node"] == "mean")]
         largest = samples[samples["samples"] == samples["samples"].max()]
@@ -84,10 +86,6 @@ def rates_figure(summary: pd.DataFrame, title: str):
         ax.legend(fontsize=7, ncol=min(3, len(pairs)))
     figure.suptitle(title)
     return figure
-
-
-def _level_order(node: str) -> int:
-    return 0 if node == "root" else 1 if node.endswith("/" + RANDOM_APPROACH) or node == "level2_mean" else 2
 
 
 def learning_figure(summary: pd.DataFrame):
@@ -150,11 +148,14 @@ def llr_figure(scores: pd.DataFrame, max_nodes: int = 8):
     here = scores[(scores["experiment"] == experiment) & (scores["trained_on"] == "own")]
     if here.empty:
         here = scores[scores["experiment"] == experiment]
-    classifier = "svm" if "svm" in set(here["classifier"]) else here["classifier"].iloc[0]
+    classifier = "svm" if "svm" in set(here["classifier"]) else sorted(set(here["classifier"]))[0]
     here = here[here["classifier"] == classifier]
-    features = here["features"].iloc[0]
-    here = here[(here["features"] == features) & (here["samples"] == here["samples"].max())]
-    nodes = sorted(set(here["node"]), key=lambda n: (n != "root", n))[:max_nodes]
+    features = min(set(here["features"]), key=lambda f: (f != "tactile+joints", f))  # the paper's default, else any
+    here = here[here["features"] == features]
+    if experiment == "samples":  # the largest training sets
+        here = here[here["samples"] == here["samples"].max()]
+    nodes = sorted(set(here["node"]), key=lambda n: (hierarchy_level(n) if experiment == "hierarchy" else 0, n))
+    nodes = nodes[:max_nodes]
     figure, axes = plt.subplots(1, len(nodes), figsize=(3.2 * len(nodes), 3.0), squeeze=False)
     for ax, node in zip(axes[0], nodes):
         ratio = -here.loc[here["node"] == node, "log_odds"].to_numpy()

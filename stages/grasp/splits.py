@@ -1,15 +1,17 @@
 """The train/test splits of the grasp papers' experiments (TRO paper, Section V).
 
-Every test names the node it judges and the node it was trained on. A node is an object, or
-`object/strategy` when the data hold more than one strategy (the paper's "cylinder side"):
+Every test names the node it judges and the node it was trained on. A node is an object (in
+`known` and `unknown`, all its strategies pooled, as the papers' real-data tables), or, in the
+other experiments, `object/strategy` when the data hold more than one strategy (the paper's
+"cylinder side"):
 
 - `known`: one classifier per node, cross-validated on that node's grasps (Tables II, VII);
 - `unknown`: trained on every other object, tested on the held-out one;
 - `all`: one classifier over every grasp, cross-validated;
 - `samples`: `known` on balanced subsets of each node of `sizes` grasps (Tables I, VI);
 - `primitive`: trained on all grasps of a primitive (box, cylinder, sphere; or all of them pooled,
-  `primitives`), tested on each natural object's grasps of the same strategy, beside the natural
-  object's own cross-validation (Tables III, V, VIII, X);
+  `primitives`), tested on each natural object's grasps of the same strategy (`JUDGES`), beside
+  the natural object's own cross-validation (Tables III, V, VIII, X);
 - `hierarchy`: the information hierarchy of Fig. 1 (Tables IV, IX): level 1 the root (all
   primitives, random approach: the `spherical` strategy), level 2 each primitive under `spherical`,
   level 3 each primitive under each other strategy, each cross-validated.
@@ -32,6 +34,10 @@ from stages.grasp.features import GraspData
 EXPERIMENTS = ("known", "unknown", "all", "samples", "primitive", "hierarchy")
 PRIMITIVES = ("box", "cylinder", "sphere")
 RANDOM_APPROACH = "spherical"  # the strategy whose approach vector is drawn from a sphere: the paper's "sph."
+JUDGES = {"box": "side", "sphere": "side"}
+"""A primitive's own strategy → the natural objects' strategy its classifier judges: the TRO
+paper's Table V sets the box's and the sphere's level-3 grasps ("box side", "sphere side") beside
+the natural objects' side grasps. Any other strategy judges its own kind."""
 
 
 @dataclass(frozen=True)
@@ -118,11 +124,12 @@ def _primitive_transfer(data: GraspData, nodes: np.ndarray, folds: int, seed: in
     mixed = len(set(strategies)) > 1
     primitive = np.isin(objects, PRIMITIVES)
     found = False
-    for strategy in sorted(set(strategies)):
+    judged_by = np.array([JUDGES.get(s, s) if p else s for s, p in zip(strategies, primitive)])
+    for strategy in sorted(set(strategies[~primitive])):
         here = strategies == strategy
-        trainers = [(node, here & (nodes == node)) for node in sorted(set(nodes[here & primitive]))]
+        trainers = [(node, primitive & (nodes == node)) for node in sorted(set(nodes[primitive & (judged_by == strategy)]))]
         if len(trainers) > 1:
-            trainers.append((f"primitives/{strategy}" if mixed else "primitives", here & primitive))
+            trainers.append((f"primitives/{strategy}" if mixed else "primitives", primitive & (judged_by == strategy)))
         for tested in sorted(set(nodes[here & ~primitive])):
             members = here & (nodes == tested)
             for trained_on, train in trainers:

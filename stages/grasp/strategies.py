@@ -2,6 +2,8 @@
 
 * `spherical`: the approach direction drawn uniformly on the sphere around the centre of mass
   (directions that would put the palm under the table are drawn again), random preshape;
+* `sphere`: the sphere's level-3 strategy, approached as `spherical` with the ball or the
+  parallel preshape;
 * `side`: from the side, 0–20° below the horizontal, towards the centre of mass, the parallel
   preshape (7th joint 0°);
 * `top`: straight down onto the centre of mass, the ball preshape (60°);
@@ -24,9 +26,9 @@ import numpy as np
 from schemas.errors import InputError
 from stages.common import se3
 
-STRATEGIES = ("spherical", "side", "top", "box", "explore", "edge")  # the last two: `stages.grasp.exploration`
+STRATEGIES = ("spherical", "sphere", "side", "top", "box", "explore", "edge")  # the last two: `stages.grasp.exploration`
 # The paper's strategies per object (lines 886–898): the bottles as the cylinder, the rest spherical.
-PAPER_STRATEGIES = {"sphere": ("spherical",), "cylinder": ("top", "side"), "box": ("box",),
+PAPER_STRATEGIES = {"sphere": ("sphere",), "cylinder": ("top", "side"), "box": ("box",),
                     "bottle": ("top", "side"), "hamburger_sauce": ("top", "side")}
 
 
@@ -74,17 +76,17 @@ def plan_grasp(strategy: str, T_world_object: np.ndarray, half_extents: np.ndarr
     Args:
         half_extents: the object's bounding box in its frame (the box strategy's longest axis).
     """
-    if strategy not in STRATEGIES[:4]:
+    if strategy not in STRATEGIES[:5]:
         raise InputError(f"unknown grasp strategy '{strategy}' (known: {', '.join(STRATEGIES)})",
                          source="config", field="strategies")
     proximal, distal = rng.uniform(*PROXIMAL_RANGE), rng.uniform(*DISTAL_RANGE)
-    if strategy == "spherical":
+    if strategy in ("spherical", "sphere"):
         while True:
             approach = rng.normal(size=3)
             approach /= np.linalg.norm(approach)
             if approach[2] <= 0.2:  # from above or the side: the palm stays over the table
                 break
-        preshape = str(rng.choice(list(PRESHAPES)))
+        preshape = str(rng.choice(list(PRESHAPES) if strategy == "spherical" else ["ball", "parallel"]))
         return GraspPlan(strategy, approach, rng.uniform(-math.pi, math.pi), preshape, PRESHAPES[preshape],
                          proximal, distal)
     if strategy == "side":

@@ -55,16 +55,17 @@ def test_the_samples_experiment_draws_balanced_subsets_of_each_size():
 
 
 def test_primitives_are_tested_on_the_natural_objects_of_their_own_strategy():
-    data = data_of(["cylinder", "box", "bottle", "cylinder", "bottle"], ["side", "side", "side", "top", "top"])
+    data = data_of(["cylinder", "box", "bottle", "cylinder", "bottle", "sphere"],
+                   ["side", "side", "side", "top", "top", "sphere"])
     tests = list(splits(data, "primitive", 2, 0))
     transfers = [(t.node, t.trained_on) for t in tests if t.trained_on != "own"]
-    assert transfers == [("bottle/side", "box/side"), ("bottle/side", "cylinder/side"),
-                         ("bottle/side", "primitives/side"), ("bottle/top", "cylinder/top")]
+    assert transfers == [("bottle/side", "box/side"), ("bottle/side", "cylinder/side"), ("bottle/side", "sphere/sphere"),
+                         ("bottle/side", "primitives/side"), ("bottle/top", "cylinder/top")]  # the sphere's own: side
     nodes = data.grasps["object"] + "/" + data.grasps["strategy"]
     for t in tests:
         assert set(nodes[t.test]) == {t.node} and not np.any(t.train & t.test)
         if t.trained_on == "primitives/side":
-            assert set(nodes[t.train]) == {"cylinder/side", "box/side"}
+            assert set(nodes[t.train]) == {"cylinder/side", "box/side", "sphere/sphere"}
     assert sum(t.trained_on == "own" for t in tests) == 4  # each natural node's own 2-fold check
     with pytest.raises(InputError, match="needs grasps of a primitive"):
         list(splits(data_of(["bottle", "cone"]), "primitive", 2, 0))
@@ -184,3 +185,15 @@ def test_the_hmm_structure_is_both_numbers_or_neither():
     with pytest.raises(InputError, match="hmm_mix"):
         configlib.resolve(GraspExpConfig, overrides=["hmm_states=3"]).validate()
 
+
+
+
+def test_a_training_set_of_one_class_is_a_one_line_error(tmp_path, monkeypatch):
+    from stages.grasp import experiments
+
+    data = data_of(["cone", "bottle"], per_object=4)
+    data.grasps.loc[data.grasps["object"] == "cone", "stable"] = False  # no cone grasp held
+    monkeypatch.setattr(experiments, "_load", lambda inputs, objects: data)
+    with pytest.raises(InputError, match="unknown test of 'bottle' would train on 'others', whose grasps are all of one"):
+        experiments.evaluate_grasps(tmp_path, {}, experiment="unknown", classifier="adaboost", features="tactile",
+                                    folds=2, seed=0, objects=["cone", "bottle"])

@@ -27,6 +27,7 @@ def test_top_grasps_come_down_with_the_ball_preshape_and_spherical_ones_keep_the
     spherical = plans("spherical", 500)
     assert max(p.approach[2] for p in spherical) <= 0.2
     assert {p.preshape for p in spherical} == set(PRESHAPES)
+    assert {p.preshape for p in plans("sphere", 100)} == {"ball", "parallel"}  # the sphere's level-3 preshapes
     assert all(-90 <= math.degrees(p.proximal) <= -70 and -10 <= math.degrees(p.distal) <= 10 for p in spherical)
 
 
@@ -59,4 +60,4 @@ def test_pose_noise_moves_the_object_on_the_table_only():
 def test_an_unknown_strategy_names_the_key():
     with pytest.raises(InputError, match="strategies"):
         plan_grasp("pinch", UPRIGHT, BOX, np.random.default_rng(0))
-    assert set(STRATEGIES) == {"spherical", "side", "top", "box", "explore", "edge"}
+    assert set(STRATEGIES) == {"spherical", "sphere", "side", "top", "box", "explore", "edge"}
