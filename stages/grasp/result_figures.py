@@ -112,8 +112,8 @@ def learning_figure(summary: pd.DataFrame):
 
 def roc_figure(scores: pd.DataFrame):
     """ROC curves of each experiment (every test grasp of its tests pooled; for `primitive`, of the
-    transfer tests only), one curve per classifier and feature set, with the area under it; a
-    stable grasp judged stable is a true positive."""
+    transfer tests only; for `samples`, of the largest size), one curve per classifier and feature
+    set, with the area under it; a stable grasp judged stable is a true positive."""
     import matplotlib.pyplot as plt
 
     experiments = [e for e in EXPERIMENTS if e in set(scores["experiment"])]
@@ -122,6 +122,8 @@ def roc_figure(scores: pd.DataFrame):
         here = scores[scores["experiment"] == experiment]
         if experiment == "primitive":
             here = here[here["trained_on"] != "own"]
+        if experiment == "samples":
+            here = here[here["samples"] == here["samples"].max()]
         for classifier, features in _series(here):
             rows = here[(here["classifier"] == classifier) & (here["features"] == features)]
             if rows["stable"].nunique() < 2:
