@@ -76,9 +76,10 @@ class HMMPairClassifier(ClassifierMixin, BaseEstimator):
         self.classes_ = np.unique(y)
         if len(self.classes_) != 2:
             raise ValueError(f"needs sequences of two classes, got {self.classes_.tolist()}")
-        short = min(len(s) for s in sequences)
-        if short < self.n_states:
-            raise ValueError(f"a sequence has {short} samples, fewer than the {self.n_states} states")
+        fewest = min(sum(len(s) for s, label in zip(sequences, y) if label == c) for c in self.classes_)
+        if fewest < self.n_states * self.n_mix:  # a sequence may be shorter than the states: it need not visit all
+            raise ValueError(f"a class has {fewest} observations, fewer than the {self.n_states} states × "
+                             f"{self.n_mix} mixtures")
         self._fit_reduction(np.concatenate(sequences))
         reduced = [self._reduce(s) for s in sequences]
         self.models_ = [self._fit_model([s for s, label in zip(reduced, y) if label == c]) for c in self.classes_]

@@ -76,8 +76,12 @@ def test_the_hmm_pair_follows_the_estimator_api():
     model = HMMPairClassifier(n_states=2)
     assert clone(model).get_params() == model.get_params()
     X, y = synthetic_sequences()
-    with pytest.raises(ValueError, match="fewer than the 30 states"):
-        HMMPairClassifier(n_states=30, n_moments=0).fit(X, y)
+    with pytest.raises(ValueError, match="fewer than the 30 states × 30 mixtures"):
+        HMMPairClassifier(n_states=30, n_mix=30, n_moments=0).fit(X, y)
+    short = [s[:2] if i % 3 == 0 else s for i, s in enumerate(X)]  # grasps that settle within two samples
+    for topology in ("left_to_right", "ergodic"):
+        fitted = HMMPairClassifier(topology=topology, n_states=4, n_mix=1, n_moments=0).fit(short, y)
+        assert np.isfinite(fitted.decision_function(short)).all()
     with pytest.raises(ValueError, match="two classes"):
         HMMPairClassifier(n_moments=0).fit(X, np.zeros(len(X)))
 
