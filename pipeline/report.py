@@ -62,10 +62,11 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
         path = run_dir / "tables" / "grasp_summary.parquet"
         if not path.is_file():
             return "*(no grasp_summary table)*"
-        from pipeline.grasp_report import directions, paper_comparison
+        from pipeline import grasp_report
 
         summary = read_table(path, "grasp_summary")
-        return paper_comparison(summary, argument or "") if name == "grasp_paper" else directions(summary)
+        return grasp_report.paper_comparison(summary, argument or "") if name == "grasp_paper" else \
+            grasp_report.directions(summary)
     if name == "behaviour":
         path = run_dir / "tables" / "trials.parquet"
         return behaviour_counts(read_table(path, "trials")) if path.is_file() else "*(no trials table)*"
