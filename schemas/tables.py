@@ -384,3 +384,22 @@ GRASP_SCORES = table(
               "the threshold); positive: judged stable"),
     ],
 )
+
+GRASP_LABEL_CEILING = table(
+    "grasp_label_ceiling",
+    "One row per object of a grasp experiment: how much of the stability label the grasp's final state "
+    "decides (stages.grasp.label_ceiling).",
+    [
+        field("object", pa.string(), "", "object name"),
+        field("grasps", pa.int32(), "1", "the object's grasps"),
+        field("near_bound", pa.float64(), "1", "share of grasps whose largest slip in the test lies within a "
+              "factor 1.5 of its bound (1 cm, 10°)"),
+        field("touch", pa.float64(), "1", "cross-validated AdaBoost rate from the moments and joints at the "
+              "static state"),
+        field("true_pose", pa.float64(), "1", "the same from the hand's exact pose in the object frame and the "
+              "object's scale, which the hand does not sense"),
+        field("both", pa.float64(), "1", "the same from touch and true pose together: what the final state can "
+              "tell"),
+    ],
+)
+

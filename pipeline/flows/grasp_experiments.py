@@ -5,12 +5,14 @@ experiments each config names."""
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 
 from pipeline.configs import GraspExpConfig
 from pipeline.flows.grasping import grasp_sim
 from pipeline.run import RunContext
 from stages.grasp.evaluate import FEATURE_SETS
 from stages.grasp.experiments import evaluate_grasps, select_hmm, summarise_grasps
+from stages.grasp.label_ceiling import label_ceiling_stage
 
 HMM_TOPOLOGIES = {"hmm_lr": "left_to_right", "hmm_ergodic": "ergodic"}
 TITLES = {"grasp-exp-objects": "Stability classification on known and unknown objects",
@@ -28,13 +30,17 @@ def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
 
 
 def classify_grasps(ctx: RunContext, tables: dict, config: GraspExpConfig, title: str) -> None:
-    """The config's experiments on extracted grasp `tables`: select-hmm, evaluate-grasps, grasp-summary."""
+    """The config's experiments on extracted grasp `tables`: select-hmm, evaluate-grasps, grasp-summary,
+    and label-ceiling (how much the grasps' final states decide their labels)."""
     inputs = {"grasp_sequences": [tables["tables/grasp_sequences.parquet"]],
               "grasps": [tables["tables/grasps.parquet"]]}
     tests = [(classifier, features) for classifier in config.classifiers
              for features in config.features or FEATURE_SETS[classifier] if features in FEATURE_SETS[classifier]]
     objects = list(config.objects)  # of a `--from` run's grasps, those the config names
     structures = hmm_structures(ctx, config, inputs, tests, objects)
+    ceiling = ctx.submit("label-ceiling", label_ceiling_stage,
+                         {"objects": objects, "folds": config.folds, "seed": config.seed,
+                          "shake": asdict(config.shake)}, inputs)
     handles = []
     for experiment in config.experiments:
         for classifier, features in tests:
@@ -45,6 +51,7 @@ def classify_grasps(ctx: RunContext, tables: dict, config: GraspExpConfig, title
                  "sizes": list(config.sizes) if experiment == "samples" else [],
                  "settings": structures.get((classifier, features), {})}, inputs))
     parts = [path for output in ctx.wait(handles, label="evaluate-grasps") for path in output.values()]
+    ctx.wait([ceiling])
     ctx.run("grasp-summary", summarise_grasps, {"title": title},
             {"results": [p for p in parts if p.name.startswith("grasp_results-")],
              "scores": [p for p in parts if p.name.startswith("grasp_scores-")]})

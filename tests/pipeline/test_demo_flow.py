@@ -17,7 +17,7 @@ from stages.common.rerun_log import rerun_executable, verify_rrd
 
 SMALL = ["trials=4", "batch_size=2", "n_points=50"]
 GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps", "evaluate-grasps[known/adaboost/tactile+joints]",
-                "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary"}
+                "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary", "label-ceiling"}
 PREDICTORS = DemoConfig().predictors
 
 

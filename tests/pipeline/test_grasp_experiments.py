@@ -142,11 +142,14 @@ def test_a_small_run_writes_the_results_the_summary_and_the_figures(tmp_path):
     assert np.allclose(rates.sort_index(), merged.sort_index())  # the scores are the judgements rated
     summary = pd.read_parquet(out / "tables" / "grasp_summary.parquet")
     assert {"mean", "cylinder", "box"} == set(summary["node"])
+    ceiling = pd.read_parquet(out / "tables" / "grasp_label_ceiling.parquet")
+    assert sorted(ceiling["object"]) == ["box", "cylinder"] and ceiling["near_bound"].between(0.0, 1.0).all()
     for figure in ("grasp_rates", "grasp_roc", "grasp_llr"):
         assert (out / "figures" / f"{figure}.png").is_file()
     assert (out / "rerun" / "grasp_results.rrd").stat().st_size > 10_000
     report = (out / "report.md").read_text()
     assert "| known | mean | own |" in report and "TRO Table II" in report and "known > unknown (adaboost" in report
+    assert "| true_pose |" in report
 
 
 def test_the_samples_flow_draws_its_sizes_and_a_run_folder_is_tested_on_the_configs_objects(tmp_path):
