@@ -82,7 +82,16 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
         plan, centre = plan_grasp(strategy, T_nominal, model.half_extents(), rng), T_nominal[:3, 3]
         standoff = float(rng.uniform(*setup.standoff))
         T_object = offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg)
-    world.place_object(T_object)
+    return execute_plan(world, plan, centre, standoff, T_object, placement, rng, setup, shake)
+
+
+def execute_plan(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standoff: float, T_world_object: np.ndarray,
+                 placement: str, rng: np.random.Generator | None, setup: GraspSetup = GraspSetup(),
+                 shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
+    """Carry out `plan` on the object placed at `T_world_object`: preshape, guarded approach towards
+    `centre` backed off by `standoff`, close, test. None as for `run_grasp`; `rng` draws the pads'
+    noise (None: noiseless)."""
+    world.place_object(T_world_object)
     world.step(setup.settle_seconds)
     world.preshape(plan.rotation, plan.proximal, plan.distal)
     T_world_hand = guarded_approach(world, plan, centre, standoff)

@@ -1,0 +1,29 @@
+import math
+
+import numpy as np
+
+from stages.grasp.episode import resting_pose
+from stages.grasp.execution import AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, executed_grasp
+from stages.grasp.objects import grasp_object
+from stages.grasp.planner import object_boxes, plan_hypotheses
+
+
+def test_the_analytic_label_needs_both_epsilons_above_their_minima_and_the_centroid_near_the_mass():
+    good = {"epsilon_force": 0.3, "epsilon_torque": 0.02, "epsilon_cmc": 0.01}
+    assert analytic_stable(good)
+    assert not analytic_stable({**good, "epsilon_force": 0.0})  # no force closure
+    assert not analytic_stable({**good, "epsilon_cmc": math.nan})  # no contacts
+    assert not analytic_stable(good, AnalyticThresholds(epsilon_torque=0.05))
+    assert not analytic_stable(good, AnalyticThresholds(epsilon_cmc=0.005))
+
+
+def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_execution_matches_it():
+    cylinder = grasp_object("cylinder")
+    T = resting_pose(cylinder, "standing")
+    [top] = [h for h in plan_hypotheses(object_boxes(cylinder), T) if h.plan.approach[2] < -0.99 and h.offset == 0.0][:1]
+    nominal = analytic_grasp(cylinder, top, T)
+    assert nominal is not None and analytic_stable(nominal.qualities)
+    exact = executed_grasp(cylinder, top, T, np.random.default_rng(0),
+                           Uncertainty(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    assert exact is not None and exact.outcome.level == nominal.outcome.level
+    assert np.allclose(exact.T_world_hand[:3, 3], nominal.T_world_hand[:3, 3], atol=2e-3)
