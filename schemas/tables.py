@@ -403,3 +403,29 @@ GRASP_LABEL_CEILING = table(
     ],
 )
 
+PLANNED_GRASPS = table(
+    "planned_grasps",
+    "One row per execution of a planned grasp hypothesis: the planner's analytic verdict beside the executed "
+    "level (stages.grasp.planned; ICRA Tables I and II).",
+    [
+        field("object", pa.string(), "", "object name or mesh file"),
+        field("hypothesis", pa.string(), "", "b<box><face>@<offset mm>/<roll deg>, unique per object"),
+        field("box", pa.int32(), "", "index of the decomposition's box the hand approaches"),
+        field("face", pa.string(), "", "the box face approached (+x … -z, in the box's frame)"),
+        field("offset", pa.float64(), "m", "Δ: the palm backed off along the approach after the first touch"),
+        field("approach_x", pa.float64(), "1", "planned approach direction, world frame"),
+        field("approach_y", pa.float64(), "1", "planned approach direction, world frame"),
+        field("approach_z", pa.float64(), "1", "planned approach direction, world frame"),
+        field("analytic_epsilon_force", pa.float64(), "1", "ε_f of the nominal, noiseless grasp"),
+        field("analytic_epsilon_torque", pa.float64(), "1", "ε_τ of the nominal grasp (N·m per N)"),
+        field("analytic_epsilon_cmc", pa.float64(), "m", "contacts' centroid to the centre of mass (NaN: no contact)"),
+        field("analytic_stable", pa.bool_(), "", "the planner's verdict: ε above the thresholds"),
+        field("analytic_level", pa.string(), "", "the level the nominal grasp reaches in the physical test"),
+        field("repeat", pa.int32(), "", "which execution of the hypothesis"),
+        field("grasp", pa.string(), "", "the recorded grasp's id (as in the grasps table); empty: no contact"),
+        field("level", pa.string(), "", "the executed grasp's level: none, reached, lifted, transported, rotated, "
+              "pushed"),
+        field("stable", pa.bool_(), "", "the executed grasp's label"),
+    ],
+)
+

@@ -56,14 +56,12 @@ def analytic_stable(qualities: dict[str, float], thresholds: AnalyticThresholds 
                 and math.isfinite(cmc) and cmc <= thresholds.epsilon_cmc)
 
 
-def analytic_grasp(model: ObjectModel, hypothesis: Hypothesis, T_world_object: np.ndarray,
-                   params: GraspWorldParams = GraspWorldParams(), tactile: TactileParams = TactileParams(),
+def analytic_grasp(world: GraspWorld, hypothesis: Hypothesis, T_world_object: np.ndarray,
                    setup: GraspSetup = GraspSetup(), shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
-    """The hypothesis on the nominal object at its nominal pose, noiseless (None: no contact)."""
-    with GraspWorld(model, params, tactile) as world:
-        world.reset()
-        return execute_plan(world, hypothesis.plan, hypothesis.centre, hypothesis.offset, T_world_object, "standing",
-                            None, setup, shake)
+    """The hypothesis in `world` (the nominal object), at the nominal pose, noiseless (None: no contact)."""
+    world.reset()
+    return execute_plan(world, hypothesis.plan, hypothesis.centre, hypothesis.offset, T_world_object, "standing",
+                        None, setup, shake)
 
 
 def executed_grasp(model: ObjectModel, hypothesis: Hypothesis, T_world_object: np.ndarray, rng: np.random.Generator,

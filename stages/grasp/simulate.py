@@ -95,7 +95,7 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
                 wanted[episode.outcome.stable] -= 1
                 counts["stable" if episode.outcome.stable else "unstable"] += 1
                 grasp_id = f"{label}-{strategy}-{shard:02d}-{attempt:05d}"
-                _record(rec, recorded * GRASP_WINDOW_NS, grasp_id, object, scale, episode)
+                record_grasp(rec, recorded * GRASP_WINDOW_NS, grasp_id, object, scale, episode)
                 recorded += 1
             rec.metadata("attempts", {key: str(value) for key, value in counts.items()})
     finally:
@@ -104,7 +104,8 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
     return counts
 
 
-def _record(rec: RecordingWriter, t0: int, grasp_id: str, object: str, scale: float, episode: GraspEpisode) -> None:
+def record_grasp(rec: RecordingWriter, t0: int, grasp_id: str, object: str, scale: float, episode: GraspEpisode) -> None:
+    """One grasp's samples and its result, from log time `t0` on."""
     first = episode.samples[0].t
     for k, sample in enumerate(episode.samples):
         t = sample.t - first

@@ -6,6 +6,7 @@ from stages.grasp.episode import resting_pose
 from stages.grasp.execution import AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, executed_grasp
 from stages.grasp.objects import grasp_object
 from stages.grasp.planner import object_boxes, plan_hypotheses
+from stages.grasp.world import GraspWorld
 
 
 def test_the_analytic_label_needs_both_epsilons_above_their_minima_and_the_centroid_near_the_mass():
@@ -21,7 +22,8 @@ def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_executi
     cylinder = grasp_object("cylinder")
     T = resting_pose(cylinder, "standing")
     [top] = [h for h in plan_hypotheses(object_boxes(cylinder), T) if h.plan.approach[2] < -0.99 and h.offset == 0.0][:1]
-    nominal = analytic_grasp(cylinder, top, T)
+    with GraspWorld(cylinder) as world:
+        nominal = analytic_grasp(world, top, T)
     assert nominal is not None and analytic_stable(nominal.qualities)
     exact = executed_grasp(cylinder, top, T, np.random.default_rng(0),
                            Uncertainty(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
