@@ -21,9 +21,7 @@ from stages.grasp.episode import GraspEpisode, GraspSetup, execute_plan
 from stages.grasp.physical_test import ShakeParams
 from stages.grasp.planner import Hypothesis
 from stages.grasp.strategies import offset_pose
-from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorld, GraspWorldParams
-from stages.push.objects import ObjectModel
 
 
 @dataclass(frozen=True)
@@ -64,22 +62,26 @@ def analytic_grasp(world: GraspWorld, hypothesis: Hypothesis, T_world_object: np
                         None, setup, shake)
 
 
-def executed_grasp(model: ObjectModel, hypothesis: Hypothesis, T_world_object: np.ndarray, rng: np.random.Generator,
-                   uncertainty: Uncertainty = Uncertainty(), params: GraspWorldParams = GraspWorldParams(),
-                   tactile: TactileParams = TactileParams(), setup: GraspSetup = GraspSetup(),
-                   shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
-    """The hypothesis as a robot would carry it out, with one draw of `uncertainty` (None: the hand
-    never touched the object, or would have started inside something)."""
+def draw_truth(T_world_object: np.ndarray, params: GraspWorldParams, rng: np.random.Generator,
+               uncertainty: Uncertainty = Uncertainty()) -> tuple[np.ndarray, GraspWorldParams]:
+    """What the world is really like for one trial: the object's true pose, friction and mass."""
     true_params = replace(params, object_friction=params.object_friction * _factor(rng, uncertainty.friction_sd),
                           object_mass_scale=params.object_mass_scale * _factor(rng, uncertainty.mass_sd))
-    T_true = offset_pose(T_world_object, rng, uncertainty.position_sd, uncertainty.yaw_sd_deg)
+    return offset_pose(T_world_object, rng, uncertainty.position_sd, uncertainty.yaw_sd_deg), true_params
+
+
+def executed_grasp(world: GraspWorld, hypothesis: Hypothesis, T_true: np.ndarray, rng: np.random.Generator,
+                   uncertainty: Uncertainty = Uncertainty(), setup: GraspSetup = GraspSetup(),
+                   shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
+    """The hypothesis carried out in `world` (built with the true parameters, `draw_truth`) on the
+    object at its true pose, the palm off its plan by one draw of the actuator error (None: the hand
+    never touched the object, or would have started inside something)."""
     turn = Rotation.from_rotvec(_perpendicular(hypothesis.plan.approach, rng)
                                 * math.radians(rng.normal(0.0, uncertainty.hand_angle_sd_deg)))
     plan = replace(hypothesis.plan, approach=turn.apply(hypothesis.plan.approach))
     centre = hypothesis.centre + rng.normal(0.0, uncertainty.hand_position_sd, size=3)
-    with GraspWorld(model, true_params, tactile) as world:
-        world.reset()
-        return execute_plan(world, plan, centre, hypothesis.offset, T_true, "standing", rng, setup, shake)
+    world.reset()
+    return execute_plan(world, plan, centre, hypothesis.offset, T_true, "standing", rng, setup, shake)
 
 
 def _factor(rng: np.random.Generator, sd: float) -> float:

@@ -22,7 +22,8 @@ from schemas.tables import TABLES
 from stages.common.mcap_io import RecordingWriter
 from stages.common.parquet_io import write_table
 from stages.grasp.episode import GraspSetup, resting_pose
-from stages.grasp.execution import AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, executed_grasp
+from stages.grasp.execution import (AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, draw_truth,
+                                    executed_grasp)
 from stages.grasp.objects import grasp_object, object_label
 from stages.grasp.physical_test import LEVELS, ShakeParams
 from stages.grasp.planner import OFFSETS, object_boxes, plan_hypotheses
@@ -79,7 +80,9 @@ def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, 
                        "analytic_level": nominal.outcome.level if nominal else "none"}
             for repeat in range(repeats):
                 rng = np.random.default_rng(attempt_seed(seed, object, "planner", index, repeat))
-                episode = executed_grasp(model, hypothesis, T_nominal, rng, errors, params, pads, grasp_setup, shaking)
+                T_true, true_params = draw_truth(T_nominal, params, rng, errors)
+                with GraspWorld(model, true_params, pads) as true_world:
+                    episode = executed_grasp(true_world, hypothesis, T_true, rng, errors, grasp_setup, shaking)
                 grasp_id = ""
                 if episode is not None:
                     grasp_id = f"{label}-planner-{index:03d}-{repeat:02d}"

@@ -3,10 +3,11 @@ import math
 import numpy as np
 
 from stages.grasp.episode import resting_pose
-from stages.grasp.execution import AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, executed_grasp
+from stages.grasp.execution import (AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, draw_truth,
+                                    executed_grasp)
 from stages.grasp.objects import grasp_object
 from stages.grasp.planner import object_boxes, plan_hypotheses
-from stages.grasp.world import GraspWorld
+from stages.grasp.world import GraspWorld, GraspWorldParams
 
 
 def test_the_analytic_label_needs_both_epsilons_above_their_minima_and_the_centroid_near_the_mass():
@@ -25,7 +26,11 @@ def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_executi
     with GraspWorld(cylinder) as world:
         nominal = analytic_grasp(world, top, T)
     assert nominal is not None and analytic_stable(nominal.qualities)
-    exact = executed_grasp(cylinder, top, T, np.random.default_rng(0),
-                           Uncertainty(0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    certain = Uncertainty(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    rng = np.random.default_rng(0)
+    T_true, params = draw_truth(T, GraspWorldParams(), rng, certain)
+    assert np.allclose(T_true, T) and params == GraspWorldParams()
+    with GraspWorld(cylinder, params) as world:
+        exact = executed_grasp(world, top, T_true, rng, certain)
     assert exact is not None and exact.outcome.level == nominal.outcome.level
     assert np.allclose(exact.T_world_hand[:3, 3], nominal.T_world_hand[:3, 3], atol=2e-3)
