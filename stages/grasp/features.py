@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 
 from schemas.errors import InputError
+from stages.common import se3
 from stages.grasp.hand import JOINTS, PADS
-from stages.grasp.moments import MOMENTS
+from stages.grasp.moments import MOMENTS, image_moments
 
 MOMENT_COLUMNS = tuple(f"{pad.name}_{moment}" for pad in PADS for moment in MOMENTS)
 JOINT_COLUMNS = tuple(f"joint_{joint}" for joint in JOINTS)
@@ -90,6 +91,25 @@ def grasp_data(sequences: pd.DataFrame, grasps: pd.DataFrame, source: str = "tab
                              field="grasp_sequences")
         series.append(values[groups[grasp]])
     return GraspData(grasps.reset_index(drop=True), series)
+
+
+def held_grasp(samples: list, T_world_object: np.ndarray, approach_angle: float, object: str = "",
+               strategy: str = "planner") -> GraspData:
+    """A grasp the robot holds now, as the classifiers see it: its sequence of moments and joints
+    (as extraction makes them from a recording), and the gripper's pose in the frame of the
+    object where the robot believes it to be (`T_world_object`). Unlabelled: `stable` is False.
+
+    Args:
+        samples: the closing's `world.Sample`s, first contact on.
+    """
+    if not samples:
+        raise InputError("the grasp has no samples (a sequence of zero length)", source="grasp", field="samples")
+    moments = [image_moments(np.stack([s.tactile[pad.name] for s in samples])) for pad in PADS]
+    sequence = np.hstack(moments + [np.stack([s.joints for s in samples])])
+    position, quat = se3.to_pos_quat(se3.relative(T_world_object, samples[-1].T_world_hand))
+    grasps = pd.DataFrame([{"grasp": "held", "object": object, "strategy": strategy, "stable": False,
+                            **dict(zip(POSE_COLUMNS, [*position, *quat])), "approach_angle": approach_angle}])
+    return GraspData(grasps, [sequence])
 
 
 def _columns(features: str) -> list[int]:

@@ -1,12 +1,17 @@
 import math
 
 import numpy as np
+import pandas as pd
 
+from stages.common.mcap_io import RecordingWriter
 from stages.grasp.episode import resting_pose
 from stages.grasp.execution import (AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, draw_truth,
                                     executed_grasp)
+from stages.grasp.extract import extract_grasps
+from stages.grasp.features import grasp_data, held_grasp
 from stages.grasp.objects import grasp_object
 from stages.grasp.planner import object_boxes, plan_hypotheses
+from stages.grasp.simulate import record_grasp
 from stages.grasp.world import GraspWorld, GraspWorldParams
 
 
@@ -34,3 +39,23 @@ def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_executi
         exact = executed_grasp(world, top, T_true, rng, certain)
     assert exact is not None and exact.outcome.level == nominal.outcome.level
     assert np.allclose(exact.T_world_hand[:3, 3], nominal.T_world_hand[:3, 3], atol=2e-3)
+
+
+def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_path):
+    cylinder = grasp_object("cylinder")
+    T = resting_pose(cylinder, "standing")
+    side = plan_hypotheses(object_boxes(cylinder), T)[0]
+    with GraspWorld(cylinder) as world:
+        episode = analytic_grasp(world, side, T)
+    path = tmp_path / "episodes" / "grasps-cylinder-planner-00.mcap"
+    path.parent.mkdir()
+    with RecordingWriter(path) as rec:
+        rec.metadata("grasps", {"object": "cylinder", "strategy": "planner"})
+        rec.metadata("attempts", {"attempts": "1", "misses": "0"})
+        record_grasp(rec, 0, "g", "cylinder", 1.0, episode)
+    extract_grasps(tmp_path, {"episodes": [path]}, rerun_grasps=0)
+    recorded = grasp_data(pd.read_parquet(tmp_path / "tables" / "grasp_sequences.parquet"),
+                          pd.read_parquet(tmp_path / "tables" / "grasps.parquet"))
+    held = held_grasp(episode.samples, episode.T_world_object, side.plan.angle_to_gravity())
+    assert np.allclose(held.sequences[0], recorded.sequences[0])
+    assert np.allclose(held.touch_and_pose(), recorded.touch_and_pose(), atol=1e-9)
