@@ -429,3 +429,20 @@ PLANNED_GRASPS = table(
     ],
 )
 
+CLOSED_LOOP_RESULTS = table(
+    "closed_loop_results",
+    "One row per attempt sequence of the grasp-closed-loop flow: a policy's trial on a held-out object "
+    "(stages.grasp.closed_loop).",
+    [
+        field("policy", pa.string(), "", "open_loop, assess_hmm, assess_oneshot or assess_klr"),
+        field("object", pa.string(), "", "the held-out object (name or mesh file)"),
+        field("trial", pa.int32(), "", "which placement of the object; every policy meets the same ones"),
+        field("attempts", pa.int32(), "1", "grasps tried, touching or not"),
+        field("success", pa.bool_(), "", "lifted, and the grasp held through the physical test"),
+        field("dropped", pa.bool_(), "", "lifted, and the grasp failed the physical test"),
+        field("outcome", pa.string(), "", "success, dropped, gave_up (the attempt limit) or no_grasp (no hypothesis)"),
+        field("tried", pa.string(), "", "the hypotheses tried, in order, space-separated"),
+        field("seconds_per_attempt", pa.float64(), "s", "wall time per attempt, simulation included"),
+    ],
+)
+

@@ -2,7 +2,7 @@
 
 Operation mode goes down the planner's ranked hypotheses: it preshapes, approaches and closes the
 hand, asks the stability classifier about the grasp's percept, and lifts only if it judges the
-grasp more likely stable than not; otherwise it opens the hand and takes the next hypothesis, up
+grasp more likely stable than not (positive log-odds); otherwise it opens the hand and takes the next hypothesis, up
 to an attempt limit, after which it reports failure instead of trying on. Open-loop execution
 lifts the first grasp that touches the object, whatever it feels like.
 """
@@ -55,13 +55,14 @@ def rank_hypotheses(planned: pd.DataFrame) -> list[str]:
 
 
 def operate(hypotheses: list[str], attempt: Callable[[str], GraspEpisode | None],
-            p_stable: Callable[[GraspEpisode], float] | None, max_attempts: int) -> TrialResult:
-    """Algorithm 2 (or open loop, when `p_stable` is None) on one object.
+            log_odds: Callable[[GraspEpisode], float] | None, max_attempts: int) -> TrialResult:
+    """Algorithm 2 (or open loop, when `log_odds` is None) on one object.
 
     Args:
         hypotheses: in the planner's order.
         attempt: carries one hypothesis out up to the static state (None: no contact).
-        p_stable: the classifier's P(stable | percept) of a closed grasp.
+        log_odds: the classifier's log P(stable | percept) / P(unstable | percept) of a closed
+            grasp (an HMM pair's: its log-likelihood ratio less its threshold); it lifts above 0.
         max_attempts: grasps at most.
 
     Returns:
@@ -78,7 +79,7 @@ def operate(hypotheses: list[str], attempt: Callable[[str], GraspEpisode | None]
         episode = attempt(name)
         if episode is None:
             continue  # nothing in the hand: open and try the next
-        if p_stable is None or p_stable(episode) > 0.5:
+        if log_odds is None or log_odds(episode) > 0.0:
             return TrialResult("success" if episode.outcome.stable else "dropped", tuple(tried))
     return TrialResult("gave_up" if hypotheses else "no_grasp", tuple(tried))
 

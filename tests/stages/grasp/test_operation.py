@@ -15,14 +15,14 @@ def grasp(stable):
 def test_operation_mode_stops_at_its_attempt_limit_and_reports_failure():
     calls = []
     result = operate([f"h{i}" for i in range(10)], lambda name: calls.append(name) or grasp(True),
-                     p_stable=lambda episode: 0.2, max_attempts=4)
+                     log_odds=lambda episode: -1.0, max_attempts=4)
     assert result.outcome == "gave_up" and not result.success and not result.dropped
     assert result.attempts == 4 and calls == ["h0", "h1", "h2", "h3"]
 
 
 def test_operation_mode_regrasps_until_the_classifier_trusts_a_grasp_and_open_loop_lifts_the_first():
     grasps = {"a": None, "b": grasp(False), "c": grasp(True)}
-    judged = {"b": 0.3, "c": 0.9}
+    judged = {"b": -0.8, "c": 2.2}
     closed = operate(list(grasps), grasps.get, lambda episode: judged["b" if episode is grasps["b"] else "c"], 5)
     assert closed.outcome == "success" and closed.hypotheses == ("a", "b", "c")
     open_loop = operate(list(grasps), grasps.get, None, 5)
