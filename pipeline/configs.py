@@ -10,12 +10,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.errors import InputError
+from stages.grasp.closed_loop import POLICIES
 from stages.grasp.episode import PLACEMENTS, GraspSetup
+from stages.grasp.execution import AnalyticThresholds, Uncertainty
 from stages.grasp.exploration import EXPLORATIONS, seeds_of
 from stages.grasp.objects import grasp_object
 from stages.grasp.physical_test import LEVELS, ShakeParams
 from stages.grasp.simulate import GRASP_WINDOW_NS
-from stages.grasp.strategies import STRATEGIES, paper_strategies
+from stages.grasp.planner import OFFSETS
+from stages.grasp.strategies import PRESHAPES, STRATEGIES, paper_strategies
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorldParams
 from stages.push.camera import CameraParams
@@ -432,3 +435,69 @@ class GraspHierarchyConfig(GraspExpConfig):
         cylinder and the natural objects from the top and the side, the box by the box strategy,
         the sphere by its two preshapes."""
         return self.strategies or ("spherical",) + paper_strategies(object)
+
+
+@dataclass(frozen=True)
+class GraspClosedLoopConfig:
+    """`grasp-closed-loop`: the box-decomposition planner with online stability assessment (ICRA
+    paper; TRO Algorithms 1 and 2). The planner's hypotheses on the `calibration_objects` are
+    executed `calibration_repeats` times each to calibrate the classifiers; on the held-out
+    `objects` each hypothesis is judged analytically and executed `repeats` times (ICRA Table I),
+    `repeated_grasps` of the first object's are executed `repeated_times` times (Table II), and
+    each policy runs `trials` attempt sequences of at most `max_attempts` grasps. Objects are
+    built-in names or mesh files."""
+
+    seed: int = 0
+    calibration_objects: tuple[str, ...] = ("cylinder", "box", "bottle", "shampoo")
+    objects: tuple[str, ...] = ("pitcher", "detergent")
+    policies: tuple[str, ...] = tuple(POLICIES)
+    calibration_repeats: int = 2
+    repeats: int = 1
+    repeated_grasps: int = 5
+    repeated_times: int = 10
+    trials: int = 20
+    max_attempts: int = 5
+    preshape: str = "parallel"
+    offsets: tuple[float, ...] = OFFSETS
+    max_boxes: int = 4
+    max_hypotheses: int = 0  # the first this many hypotheses of each object (0: all)
+    hmm_states: int = 3
+    hmm_mix: int = 2
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    thresholds: AnalyticThresholds = field(default_factory=AnalyticThresholds)
+    world: GraspWorldParams = field(default_factory=GraspWorldParams)
+    tactile: TactileParams = field(default_factory=TactileParams)
+    shake: ShakeParams = field(default_factory=ShakeParams)
+    setup: GraspSetup = field(default_factory=GraspSetup)
+
+    def validate(self) -> None:
+        """Reject values no stage could use, naming the key; load every object once."""
+        for key in ("calibration_objects", "objects", "policies"):
+            values = getattr(self, key)
+            if not values:
+                raise InputError("needs at least one", source="config", field=key)
+            if len(set(values)) < len(values):
+                raise InputError("lists one twice", source="config", field=key)
+        shared = [name for name in self.objects if name in self.calibration_objects]
+        if shared:
+            raise InputError(f"'{shared[0]}' is also a calibration object: the tested objects must be held out",
+                             source="config", field="objects")
+        for name in self.calibration_objects + self.objects:
+            grasp_object(name)
+        unknown = [name for name in self.policies if name not in POLICIES]
+        if unknown:
+            raise InputError(f"unknown policy '{unknown[0]}' (known: {', '.join(POLICIES)})", source="config",
+                             field="policies")
+        if self.preshape not in PRESHAPES:
+            raise InputError(f"unknown preshape '{self.preshape}' (known: {', '.join(PRESHAPES)})", source="config",
+                             field="preshape")
+        for key in ("calibration_repeats", "repeats", "repeated_times", "trials", "max_attempts", "max_boxes",
+                    "hmm_states", "hmm_mix"):
+            if getattr(self, key) < 1:
+                raise InputError("must be at least 1", source="config", field=key)
+        for key in ("repeated_grasps", "max_hypotheses"):
+            if getattr(self, key) < 0:
+                raise InputError("must not be negative", source="config", field=key)
+        if not self.offsets or min(self.offsets) < 0:
+            raise InputError("needs offsets of at least 0 m", source="config", field="offsets")
+

@@ -446,3 +446,56 @@ CLOSED_LOOP_RESULTS = table(
     ],
 )
 
+PLANNED_LEVELS = table(
+    "planned_levels",
+    "ICRA Table I: per held-out object and analytic label, how the planner's executed grasps ended.",
+    [
+        field("object", pa.string(), "", "object name or mesh file"),
+        field("analytic", pa.string(), "", "s: analytically stable, u: unstable"),
+        field("planned", pa.int32(), "1", "planned grasps, the offsets Δ not counted"),
+        field("with_offsets", pa.int32(), "1", "hypotheses with each offset Δ"),
+        field("none", pa.int32(), "1", "executions whose hand never touched the object"),
+        field("reached", pa.int32(), "1", "executions that reached the grasp and failed the lift"),
+        field("lifted", pa.int32(), "1", "… that held the lift and failed the transport"),
+        field("transported", pa.int32(), "1", "… held the transport and failed the turn"),
+        field("rotated", pa.int32(), "1", "… held the turn and failed the push"),
+        field("pushed", pa.int32(), "1", "… held the push: the whole test"),
+        field("stable", pa.int32(), "1", "executions labelled stable"),
+        field("unstable", pa.int32(), "1", "executions labelled unstable"),
+    ],
+)
+
+REPEATED_LEVELS = table(
+    "repeated_levels",
+    "ICRA Table II: a few planned grasps, each executed many times: the spread of their levels.",
+    [
+        field("object", pa.string(), "", "object name or mesh file"),
+        field("hypothesis", pa.string(), "", "as in planned_grasps"),
+        field("analytic", pa.string(), "", "S: analytically stable, U: unstable"),
+        field("analytic_level", pa.string(), "", "the level of the nominal, noiseless grasp"),
+        field("executions", pa.int32(), "1", "times executed"),
+        field("none", pa.int32(), "1", "executions whose hand never touched the object"),
+        field("reached", pa.int32(), "1", "executions that reached the grasp and failed the lift"),
+        field("lifted", pa.int32(), "1", "… that held the lift and failed the transport"),
+        field("transported", pa.int32(), "1", "… held the transport and failed the turn"),
+        field("rotated", pa.int32(), "1", "… held the turn and failed the push"),
+        field("pushed", pa.int32(), "1", "… held the push: the whole test"),
+    ],
+)
+
+CLOSED_LOOP_SUMMARY = table(
+    "closed_loop_summary",
+    "Per held-out object (and 'all') and policy: the closed-loop trials' rates and costs.",
+    [
+        field("object", pa.string(), "", "object name, or 'all' over the held-out objects"),
+        field("policy", pa.string(), "", "open_loop, assess_hmm, assess_oneshot or assess_klr"),
+        field("trials", pa.int32(), "1", "attempt sequences"),
+        field("success", pa.float64(), "1", "share of trials that lifted a grasp that held"),
+        field("dropped", pa.float64(), "1", "share of trials that lifted a grasp that failed"),
+        field("gave_up", pa.float64(), "1", "share of trials that reached the attempt limit without lifting"),
+        field("attempts", pa.float64(), "1", "mean grasps per trial"),
+        field("regrasps_per_success", pa.float64(), "1", "re-grasps (attempts beyond the first) per success"),
+        field("seconds_per_attempt", pa.float64(), "s", "wall time per attempt, simulation included"),
+    ],
+)
+

@@ -13,7 +13,7 @@ from typing import Callable
 from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
-from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspExpConfig, GraspHierarchyConfig,
+from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
                               GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, PushExperimentConfig,
                               PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
@@ -85,6 +85,10 @@ FLOWS = {
                                 "of a detergent bottle and a coffee pot, and along a box's top edge (IROS Table I, "
                                 "IV-B)", GraspKlrConfig),
           )),
+        FlowSpec("grasp-closed-loop", "the box-decomposition grasp planner with online stability assessment on "
+                                      "held-out objects: analytic vs executed stability (ICRA Tables I, II), "
+                                      "calibration, and open-loop vs classifier-assessed re-grasping",
+                 GraspClosedLoopConfig, "pipeline.flows.grasp_closed_loop:grasp_closed_loop"),
     )
 }
 

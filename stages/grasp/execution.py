@@ -26,12 +26,15 @@ from stages.grasp.world import GraspWorld, GraspWorldParams
 
 @dataclass(frozen=True)
 class AnalyticThresholds:
-    """An analytic grasp is stable when both ε exceed their minima (0, 0: force closure) and its
-    contacts' centroid lies within `epsilon_cmc` of the centre of mass."""
+    """An analytic grasp is stable when both ε exceed their minima and its contacts' centroid lies
+    within `epsilon_cmc` of the centre of mass. The defaults are set beforehand, not fitted: force
+    closure with a margin of a tenth of a contact's unit force, closure in torque, and the
+    centroid within about a finger's width (3 cm) of the centre of mass, since grasps on a part
+    far from it are the planner's weak ones (ICRA III)."""
 
-    epsilon_force: float = 0.0
+    epsilon_force: float = 0.1
     epsilon_torque: float = 0.0
-    epsilon_cmc: float = math.inf  # m
+    epsilon_cmc: float = 0.03  # m
 
 
 @dataclass(frozen=True)

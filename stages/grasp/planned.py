@@ -2,7 +2,7 @@
 executed `repeats` times; the executions recorded to MCAP like any grasp, and a table part that
 sets each execution beside its hypothesis's analytic verdict (ICRA paper III, Tables I and II).
 
-Execution k of hypothesis h draws its randomness from (seed, object, h, k) alone, so the same seed
+Execution k of hypothesis h draws its randomness from (seed, object, tag, h, k) alone, so the same seed
 gives the same recordings. An execution whose hand never touches the object is kept in the table
 at level `none` (it is a failed grasp the planner proposed), but has no recording.
 """
@@ -34,14 +34,17 @@ from stages.grasp.world import GraspWorld, GraspWorldParams
 
 def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, seed: int, preshape: str,
                      offsets: list[float], max_boxes: int, max_hypotheses: int, uncertainty: dict, thresholds: dict,
-                     world: dict, tactile: dict, shake: dict, setup: dict) -> dict:
-    """`episodes/planned-OBJECT.mcap` and `parts/planned_grasps-OBJECT.parquet` for one object.
+                     world: dict, tactile: dict, shake: dict, setup: dict, only: list[str] | None = None,
+                     tag: str = "") -> dict:
+    """`episodes/planned-OBJECT[-TAG].mcap` and `parts/planned_grasps-OBJECT[-TAG].parquet` for one object.
 
     Args:
         object: a grasp object's name or a mesh file; planned for its standing pose at scale 1.
         repeats: executions of each hypothesis.
         preshape, offsets, max_boxes: the planner's (`stages.grasp.planner`).
         max_hypotheses: the first this many hypotheses only (0: all).
+        only: these hypotheses only, by name (None: every one).
+        tag: tells this stage's files from another's of the same object.
         uncertainty, thresholds: `Uncertainty` and `AnalyticThresholds` fields.
         world, tactile, shake, setup: as for `simulate-grasps`.
     """
@@ -56,7 +59,13 @@ def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, 
     hypotheses = plan_hypotheses(object_boxes(model, max_boxes, seed=seed), T_nominal, preshape,
                                  tuple(offsets or OFFSETS))
     hypotheses = hypotheses[:max_hypotheses] if max_hypotheses else hypotheses
-    label = object_label(object)
+    if only is not None:
+        missing = sorted(set(only) - {h.name for h in hypotheses})
+        if missing:
+            raise InputError(f"the planner has no hypothesis '{missing[0]}' for '{object}'", source="config",
+                             field="only")
+        hypotheses = [h for h in hypotheses if h.name in set(only)]
+    label = object_label(object) + (f"-{tag}" if tag else "")
     path = out_dir / "episodes" / f"planned-{label}.mcap"
     path.parent.mkdir(parents=True, exist_ok=True)
     rows, recorded = [], 0
@@ -79,7 +88,7 @@ def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, 
                        "analytic_stable": analytic_stable(qualities, bounds),
                        "analytic_level": nominal.outcome.level if nominal else "none"}
             for repeat in range(repeats):
-                rng = np.random.default_rng(attempt_seed(seed, object, "planner", index, repeat))
+                rng = np.random.default_rng(attempt_seed(seed, object, f"planner{tag}", index, repeat))
                 T_true, true_params = draw_truth(T_nominal, params, rng, errors)
                 with GraspWorld(model, true_params, pads) as true_world:
                     episode = executed_grasp(true_world, hypothesis, T_true, rng, errors, grasp_setup, shaking)

@@ -22,6 +22,7 @@ def test_the_analytic_label_needs_both_epsilons_above_their_minima_and_the_centr
     assert not analytic_stable({**good, "epsilon_cmc": math.nan})  # no contacts
     assert not analytic_stable(good, AnalyticThresholds(epsilon_torque=0.05))
     assert not analytic_stable(good, AnalyticThresholds(epsilon_cmc=0.005))
+    assert not analytic_stable({**good, "epsilon_cmc": 0.05})  # off the centre of mass by the default
 
 
 def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_execution_matches_it():
