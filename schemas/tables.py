@@ -446,6 +446,15 @@ CLOSED_LOOP_RESULTS = table(
     ],
 )
 
+def _level_counts() -> list[pa.Field]:
+    """Executions counted by the last stage of the physical test they held."""
+    held = {"none": "whose hand never touched the object", "reached": "that reached the grasp and failed the lift",
+            "lifted": "that held the lift and failed the transport", "transported": "that held the transport and "
+            "failed the turn", "rotated": "that held the turn and failed the push", "pushed": "that held the push: "
+            "the whole test"}
+    return [field(level, pa.int32(), "1", f"executions {what}") for level, what in held.items()]
+
+
 PLANNED_LEVELS = table(
     "planned_levels",
     "ICRA Table I: per held-out object and analytic label, how the planner's executed grasps ended.",
@@ -454,12 +463,7 @@ PLANNED_LEVELS = table(
         field("analytic", pa.string(), "", "s: analytically stable, u: unstable"),
         field("planned", pa.int32(), "1", "planned grasps, the offsets Δ not counted"),
         field("with_offsets", pa.int32(), "1", "hypotheses with each offset Δ"),
-        field("none", pa.int32(), "1", "executions whose hand never touched the object"),
-        field("reached", pa.int32(), "1", "executions that reached the grasp and failed the lift"),
-        field("lifted", pa.int32(), "1", "… that held the lift and failed the transport"),
-        field("transported", pa.int32(), "1", "… held the transport and failed the turn"),
-        field("rotated", pa.int32(), "1", "… held the turn and failed the push"),
-        field("pushed", pa.int32(), "1", "… held the push: the whole test"),
+        *_level_counts(),
         field("stable", pa.int32(), "1", "executions labelled stable"),
         field("unstable", pa.int32(), "1", "executions labelled unstable"),
     ],
@@ -474,12 +478,7 @@ REPEATED_LEVELS = table(
         field("analytic", pa.string(), "", "S: analytically stable, U: unstable"),
         field("analytic_level", pa.string(), "", "the level of the nominal, noiseless grasp"),
         field("executions", pa.int32(), "1", "times executed"),
-        field("none", pa.int32(), "1", "executions whose hand never touched the object"),
-        field("reached", pa.int32(), "1", "executions that reached the grasp and failed the lift"),
-        field("lifted", pa.int32(), "1", "… that held the lift and failed the transport"),
-        field("transported", pa.int32(), "1", "… held the transport and failed the turn"),
-        field("rotated", pa.int32(), "1", "… held the turn and failed the push"),
-        field("pushed", pa.int32(), "1", "… held the push: the whole test"),
+        *_level_counts(),
     ],
 )
 

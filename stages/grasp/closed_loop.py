@@ -19,16 +19,14 @@ from schemas.errors import InputError
 from schemas.tables import TABLES
 from stages.common.parquet_io import read_table, write_table
 from stages.grasp.calibration import load_judge
-from stages.grasp.episode import GraspSetup, resting_pose
+from stages.grasp.episode import resting_pose
 from stages.grasp.execution import Uncertainty, draw_truth, executed_grasp
 from stages.grasp.features import held_grasp
 from stages.grasp.objects import grasp_object, object_label
 from stages.grasp.operation import operate, rank_hypotheses
-from stages.grasp.physical_test import ShakeParams
 from stages.grasp.planner import OFFSETS, object_boxes, plan_hypotheses
-from stages.grasp.simulate import attempt_seed
-from stages.grasp.tactile import TactileParams
-from stages.grasp.world import GraspWorld, GraspWorldParams
+from stages.grasp.simulate import attempt_seed, settings_from
+from stages.grasp.world import GraspWorld
 
 POLICIES = {"open_loop": None, "assess_hmm": ("hmm_lr", "tactile+joints"),
             "assess_oneshot": ("adaboost", "tactile+joints"), "assess_klr": ("klr", "tactile+pose")}
@@ -50,9 +48,7 @@ def closed_loop_trials(out_dir: Path, inputs: dict, *, object: str, policies: li
         raise InputError(f"unknown policy '{unknown[0]}' (known: {', '.join(POLICIES)})", source="config",
                          field="policies")
     judges = {policy: _judge(policy, inputs.get("models", [])) for policy in policies}
-    params = GraspWorldParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in world.items()})
-    pads, shaking = TactileParams(**tactile), ShakeParams(**shake)
-    grasp_setup = GraspSetup(**{k: tuple(v) if isinstance(v, list) else v for k, v in setup.items()})
+    params, pads, shaking, grasp_setup = settings_from(world, tactile, shake, setup)
     errors = Uncertainty(**uncertainty)
     model = grasp_object(object)
     T_nominal = resting_pose(model, "standing")

@@ -21,15 +21,14 @@ from schemas.errors import InputError
 from schemas.tables import TABLES
 from stages.common.mcap_io import RecordingWriter
 from stages.common.parquet_io import write_table
-from stages.grasp.episode import GraspSetup, resting_pose
+from stages.grasp.episode import resting_pose
 from stages.grasp.execution import (AnalyticThresholds, Uncertainty, analytic_grasp, analytic_stable, draw_truth,
                                     executed_grasp)
 from stages.grasp.objects import grasp_object, object_label
-from stages.grasp.physical_test import LEVELS, ShakeParams
+from stages.grasp.physical_test import LEVELS
 from stages.grasp.planner import OFFSETS, object_boxes, plan_hypotheses
-from stages.grasp.simulate import GRASP_WINDOW_NS, attempt_seed, record_grasp
-from stages.grasp.tactile import TactileParams
-from stages.grasp.world import GraspWorld, GraspWorldParams
+from stages.grasp.simulate import GRASP_WINDOW_NS, attempt_seed, record_grasp, settings_from
+from stages.grasp.world import GraspWorld
 
 
 def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, seed: int, preshape: str,
@@ -50,9 +49,7 @@ def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, 
     """
     if repeats < 1:
         raise InputError("must be at least 1", source="config", field="repeats")
-    params = GraspWorldParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in world.items()})
-    pads, shaking = TactileParams(**tactile), ShakeParams(**shake)
-    grasp_setup = GraspSetup(**{k: tuple(v) if isinstance(v, list) else v for k, v in setup.items()})
+    params, pads, shaking, grasp_setup = settings_from(world, tactile, shake, setup)
     errors, bounds = Uncertainty(**uncertainty), AnalyticThresholds(**thresholds)
     model = grasp_object(object)
     T_nominal = resting_pose(model, "standing")

@@ -60,9 +60,7 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
     Returns:
         Counts for the manifest: attempts, misses, recorded stable and unstable grasps.
     """
-    params = GraspWorldParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in world.items()})
-    pads, shaking = TactileParams(**tactile), ShakeParams(**shake)
-    grasp_setup = GraspSetup(**{k: tuple(v) if isinstance(v, list) else v for k, v in setup.items()})
+    params, pads, shaking, grasp_setup = settings_from(world, tactile, shake, setup)
     label = object_label(object)
     path = out_dir / "episodes" / f"grasps-{label}-{strategy}-{shard:02d}.mcap"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -102,6 +100,15 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
         for each in worlds.values():
             each.close()
     return counts
+
+
+def settings_from(world: dict, tactile: dict, shake: dict, setup: dict
+                  ) -> tuple[GraspWorldParams, TactileParams, ShakeParams, GraspSetup]:
+    """A stage's plain settings (lists where the config had tuples) as the world's dataclasses."""
+    def tuples(values: dict) -> dict:
+        return {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+
+    return GraspWorldParams(**tuples(world)), TactileParams(**tactile), ShakeParams(**shake), GraspSetup(**tuples(setup))
 
 
 def record_grasp(rec: RecordingWriter, t0: int, grasp_id: str, object: str, scale: float, episode: GraspEpisode) -> None:
