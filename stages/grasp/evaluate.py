@@ -16,7 +16,7 @@ import numpy as np
 from sklearn.model_selection import GridSearchCV
 
 from schemas.errors import InputError
-from stages.grasp.features import GraspData
+from stages.grasp.features import GraspData, moments_apart
 from stages.grasp.folds import InnerFolds
 from stages.grasp.hmm import HMMPairClassifier
 from stages.grasp.klr import KernelLogisticRegression
@@ -31,8 +31,7 @@ def _one_shot(name: str) -> Callable:
 
 def _hmm(topology: str) -> Callable:
     def make(features, settings):
-        moments = 36 if features == "tactile+joints" else 0
-        return (HMMPairClassifier(topology=topology, n_moments=moments, **settings),
+        return (HMMPairClassifier(topology=topology, n_moments=moments_apart(features), **settings),
                 lambda data: data.series(features))
     return make
 

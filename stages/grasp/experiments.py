@@ -13,7 +13,7 @@ from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import read_table, write_table
 from stages.grasp.evaluate import fit_and_score
-from stages.grasp.features import GraspData, grasp_data
+from stages.grasp.features import GraspData, grasp_data, moments_apart
 from stages.grasp.hmm import select_structure
 from stages.grasp.result_figures import plot_results
 from stages.grasp.splits import EXPERIMENTS, hierarchy_level, splits
@@ -56,7 +56,7 @@ def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, see
                                     for label in (0, 1)]))
     chosen = data.subset(np.isin(np.arange(len(data.labels)), drawn))
     states, mixtures, rows = select_structure(chosen.series(features), chosen.labels, topology=topology,
-                                              n_moments=36 if features == "tactile+joints" else 0,
+                                              n_moments=moments_apart(features),
                                               random_state=seed)
     path = out_dir / "parts" / f"hmm_structure-{topology}-{features.replace('+', '_')}.json"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,12 @@ JOINT_COLUMNS = tuple(f"joint_{joint}" for joint in JOINTS)
 FEATURES = {"tactile": MOMENT_COLUMNS, "tactile+joints": MOMENT_COLUMNS + JOINT_COLUMNS}
 """Feature set name → the `grasp_sequences` columns it takes, in order."""
 
+
+def moments_apart(features: str) -> int:
+    """How many leading columns of `features` the HMMs reduce by PCA apart from the joints
+    (ICRA IV-C); 0 when the set is all moments, one block."""
+    return len(MOMENT_COLUMNS) if features == "tactile+joints" else 0
+
 GRASP_COLUMNS = ("grasp", "object", "strategy", "stable")
 POSE_COLUMNS = ("pose_x", "pose_y", "pose_z", "pose_qx", "pose_qy", "pose_qz", "pose_qw")
 """The gripper's pose in the object frame at the static state, in the `grasps` table."""
