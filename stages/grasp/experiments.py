@@ -18,14 +18,14 @@ from stages.grasp.hmm import select_structure
 from stages.grasp.result_figures import plot_results
 from stages.grasp.splits import EXPERIMENTS, hierarchy_level, splits
 
-__all__ = ["EXPERIMENTS", "evaluate_grasps", "select_hmm", "summarise", "summarise_grasps"]
+__all__ = ["EXPERIMENTS", "evaluate_grasps", "load_grasps", "select_hmm", "summarise", "summarise_grasps"]
 
 
 def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier: str, features: str, folds: int,
                     seed: int, objects: list[str], sizes: list[int] | None = None, settings: dict | None = None) -> dict:
     """Every test of `experiment` for one classifier and feature set on the grasps of `objects`, into
     `parts/grasp_results-EXPERIMENT-CLASSIFIER-FEATURES.parquet` and, grasp by grasp, `parts/grasp_scores-….parquet`."""
-    data = _load(inputs, objects)
+    data = load_grasps(inputs, objects)
     rows, scores = [], []
     for test in splits(data, experiment, folds, seed, tuple(sizes or ())):
         if len(set(data.labels[test.train])) < 2:
@@ -50,7 +50,7 @@ def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, see
     `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate. The twenty pairs are
     judged on at most `per_class` grasps of each class, drawn at random: on the full data the
     choice would take most of an experiment's time."""
-    data = _load(inputs, objects)
+    data = load_grasps(inputs, objects)
     rng = np.random.default_rng(seed)
     drawn = np.sort(np.concatenate([rng.permutation(np.flatnonzero(data.labels == label))[:per_class]
                                     for label in (0, 1)]))
@@ -66,7 +66,7 @@ def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, see
     return {"states": states, "mixtures": mixtures, "grasps": len(drawn)}
 
 
-def _load(inputs: dict, objects: list[str]) -> GraspData:
+def load_grasps(inputs: dict, objects: list[str]) -> GraspData:
     """The grasps of `objects` (as the config names them, and so the grasps table)."""
     [sequences_path], [grasps_path] = inputs["grasp_sequences"], inputs["grasps"]
     data = grasp_data(read_table(sequences_path, "grasp_sequences"), read_table(grasps_path, "grasps"),

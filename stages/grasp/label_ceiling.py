@@ -17,7 +17,7 @@ import pandas as pd
 from sklearn.model_selection import StratifiedKFold, cross_val_score
 
 from stages.common.parquet_io import write_table
-from stages.grasp.experiments import _load as load_grasps
+from stages.grasp.experiments import load_grasps
 from stages.grasp.features import POSE_COLUMNS, GraspData
 from stages.grasp.oneshot import adaboost
 from stages.grasp.physical_test import ShakeParams
