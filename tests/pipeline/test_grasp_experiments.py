@@ -196,7 +196,7 @@ def test_a_training_set_of_one_class_is_a_one_line_error(tmp_path, monkeypatch):
 
     data = data_of(["cone", "bottle"], per_object=4)
     data.grasps.loc[data.grasps["object"] == "cone", "stable"] = False  # no cone grasp held
-    monkeypatch.setattr(experiments, "_load", lambda inputs, objects: data)
+    monkeypatch.setattr(experiments, "load_grasps", lambda inputs, objects: data)
     with pytest.raises(InputError, match="unknown test of 'bottle' would train on 'others', whose grasps are all of one"):
         experiments.evaluate_grasps(tmp_path, {}, experiment="unknown", classifier="adaboost", features="tactile",
                                     folds=2, seed=0, objects=["cone", "bottle"])
