@@ -72,6 +72,10 @@ def test_left_to_right_models_never_go_back():
         assert np.all(np.tril(hmm.transmat_, k=-1) == 0.0) and hmm.startprob_[0] == pytest.approx(1.0)
 
 
+# check_estimator feeds arbitrary (n, d) arrays. The HMM pair takes a list of sequences and KLR's
+# product kernel the 44 columns of the IROS percept, so both are checked on the subset that applies:
+# clone and get_params round trips, fit/predict/decision_function, and scikit-learn's model
+# selection (cross_val_score here; GridSearchCV in test_evaluate).
 def test_the_hmm_pair_follows_the_estimator_api():
     model = HMMPairClassifier(n_states=2)
     assert clone(model).get_params() == model.get_params()
