@@ -142,7 +142,7 @@ def roc_figure(scores: pd.DataFrame):
 def llr_figure(scores: pd.DataFrame, max_nodes: int = 8):
     """Histograms of log (1 − P(S)) / P(S) for stable (blue) and unstable (red) test grasps per node,
     as the TRO paper's Fig. 11: the less they overlap, the more separable the node. One classifier:
-    the SVM if it ran (the paper's choice), else the first."""
+    the SVM on image moments alone if it ran (the paper's choice, Section V-D), else the first."""
     import matplotlib.pyplot as plt
 
     experiment = "hierarchy" if "hierarchy" in set(scores["experiment"]) else \
@@ -152,7 +152,7 @@ def llr_figure(scores: pd.DataFrame, max_nodes: int = 8):
         here = scores[scores["experiment"] == experiment]
     classifier = "svm" if "svm" in set(here["classifier"]) else sorted(set(here["classifier"]))[0]
     here = here[here["classifier"] == classifier]
-    features = min(set(here["features"]), key=lambda f: (f != "tactile+joints", f))  # the paper's default, else any
+    features = min(set(here["features"]), key=lambda f: (f != "tactile", f))  # image moments, else any
     here = here[here["features"] == features]
     if experiment == "samples":  # the largest training sets
         here = here[here["samples"] == here["samples"].max()]
