@@ -13,16 +13,15 @@ import numpy as np
 
 from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
-from stages.common.parquet_io import read_table
 from stages.grasp.evaluate import CLASSIFIERS, check_classifier, stability_log_odds
-from stages.grasp.features import GraspData, grasp_data
+from stages.grasp.experiments import load_grasps
+from stages.grasp.features import GraspData
 
 
 def calibrate(out_dir: Path, inputs: dict, *, classifier: str, features: str, settings: dict, seed: int) -> dict:
     """`models/stability-CLASSIFIER-FEATURES.joblib`, trained on the grasps of `inputs`' tables."""
-    [sequences], [grasps] = inputs["grasp_sequences"], inputs["grasps"]
-    data = grasp_data(read_table(sequences, "grasp_sequences"), read_table(grasps, "grasps"), source=str(grasps.parent))
-    saved = calibrated(data, classifier, features, settings, seed, source=str(grasps.parent))
+    saved = calibrated(load_grasps(inputs), classifier, features, settings, seed,
+                       source=str(inputs["grasps"][0].parent))
     path = out_dir / "models" / f"stability-{classifier}-{features.replace('+', '_')}.joblib"
     path.parent.mkdir(parents=True, exist_ok=True)
     with AtomicFile(path) as out:

@@ -62,11 +62,13 @@ def closed_loop_trials(out_dir: Path, inputs: dict, *, object: str, policies: li
             attempt_seed(seed, object, "trial", trial, 0)), errors)
         with GraspWorld(model, true_params, pads) as scene:
             for policy in policies:
-                tries = iter(range(max_attempts))
+                attempts = 0  # so far in this trial: each draws its own palm error
                 started = time.perf_counter()
 
                 def attempt(name: str):
-                    rng = np.random.default_rng(attempt_seed(seed, object, "attempt", trial, next(tries) + 1))
+                    nonlocal attempts
+                    attempts += 1
+                    rng = np.random.default_rng(attempt_seed(seed, object, "attempt", trial, attempts))
                     return executed_grasp(scene, hypotheses[name], T_true, rng, errors, grasp_setup, shaking)
 
                 judge = judges[policy]

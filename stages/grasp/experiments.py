@@ -66,11 +66,13 @@ def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, see
     return {"states": states, "mixtures": mixtures, "grasps": len(drawn)}
 
 
-def load_grasps(inputs: dict, objects: list[str]) -> GraspData:
-    """The grasps of `objects` (as the config names them, and so the grasps table)."""
+def load_grasps(inputs: dict, objects: list[str] | None = None) -> GraspData:
+    """The grasps of `objects` (as the config names them, and so the grasps table); None: every one."""
     [sequences_path], [grasps_path] = inputs["grasp_sequences"], inputs["grasps"]
     data = grasp_data(read_table(sequences_path, "grasp_sequences"), read_table(grasps_path, "grasps"),
                       source=str(grasps_path.parent))
+    if objects is None:
+        return data
     recorded = set(data.grasps["object"])
     missing = [name for name in objects if name not in recorded]
     if missing:
