@@ -214,6 +214,20 @@ class Recording:
         )
 
     @_strict
+    def frame(self, entity: str, position: ArrayLike, quat_xyzw: ArrayLike, axis_length: float,
+              static: bool = True) -> None:
+        """Place ``entity`` like ``pose`` and draw its frame as three arrows (x red, y green, z blue):
+        a planned gripper pose, say, which is better seen as axes than as a point.
+
+        Args:
+            axis_length: the arrows' length, in metres.
+            static: False to log it at the current time instead.
+        """
+        transform = rr.Transform3D(translation=position, quaternion=rr.Quaternion(xyzw=quat_xyzw))
+        self._log(entity, transform, static=static)
+        self._log(entity, rr.TransformAxes3D(axis_length), static=static)
+
+    @_strict
     def pose_series(self, entity: str, steps: ArrayLike, times_s: ArrayLike, positions: ArrayLike,
                     quats_xyzw: ArrayLike) -> None:
         """Log a whole trajectory of poses of ``entity`` in one call, one row per step.

@@ -9,6 +9,7 @@ trial, what each policy did.
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -24,6 +25,9 @@ from stages.grasp.episode import resting_pose
 from stages.grasp.objects import grasp_object, object_label
 from stages.grasp.physical_test import LEVELS
 from stages.grasp.planner import hand_frame, object_boxes, plan_hypotheses
+
+APPROACH_START = 0.12
+"""m: how far before the box's centre a hypothesis's gripper frame is drawn (plus its Δ)."""
 
 COLOURS = {"success": (60, 180, 75), "dropped": (230, 25, 75), "gave_up": (255, 225, 25), "no_grasp": (128, 128, 128)}
 
@@ -122,8 +126,8 @@ def outcomes_figure(results: pd.DataFrame):
 
 
 def _record(path: Path, planned: pd.DataFrame, results: pd.DataFrame, figure: Path, planner: dict, seed: int) -> None:
-    """Per object: its mesh, its boxes, its hypotheses as approach lines (green: analytically
-    stable), and on the `step` timeline, trial by trial, where each policy's last grasp was."""
+    """Per object: its mesh, its boxes, its hypotheses as gripper frames (x: the closing direction,
+    z: the approach) with their approach lines (green: analytically stable), and on the `step` timeline, trial by trial, where each policy's last grasp was."""
     stable = planned.drop_duplicates("hypothesis").set_index(["object", "hypothesis"])["analytic_stable"]
     with Recording(path, "dexter", "grasp-closed-loop") as rec:
         rec.set_time(0, 0.0)
@@ -142,9 +146,11 @@ def _record(path: Path, planned: pd.DataFrame, results: pd.DataFrame, figure: Pa
             hypotheses = {h.name: h for h in plan_hypotheses(boxes, T, planner["preshape"], tuple(planner["offsets"]))}
             for name, h in hypotheses.items():
                 good = bool(stable.get((object, name), False))
-                start = hand_frame(h, 0.12 + h.offset)[:3, 3]
-                rec.line_strip(f"{root}/hypotheses/{name}", [start, h.centre], color=(60, 180, 75) if good else (230, 25, 75),
-                               static=True)
+                distance = APPROACH_START + h.offset
+                entity = f"{root}/hypotheses/{_entity(h)}"
+                rec.frame(entity, *se3.to_pos_quat(hand_frame(h, distance)), axis_length=0.03)
+                rec.line_strip(f"{entity}/approach", [(0.0, 0.0, 0.0), (0.0, 0.0, distance)],
+                               color=(60, 180, 75) if good else (230, 25, 75), static=True)
             mine = results[results["object"] == object]
             for _, row in mine.iterrows():
                 last = row["tried"].split()[-1] if row["tried"] else None
@@ -155,3 +161,8 @@ def _record(path: Path, planned: pd.DataFrame, results: pd.DataFrame, figure: Pa
                 rec.text(f"{root}/log", f"trial {row['trial']} {row['policy']}: {row['outcome']} after "
                                         f"{row['attempts']} attempt(s)")
             rec.set_time(0, 0.0)
+
+
+def _entity(h) -> str:
+    """A hypothesis's place in the recording's tree: box and face, then Δ, then the hand's roll."""
+    return f"b{h.box}{h.face}/{1000 * h.offset:.0f}mm/roll{math.degrees(h.plan.roll):.0f}"

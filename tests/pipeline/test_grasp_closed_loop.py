@@ -9,6 +9,7 @@ from pipeline import config as configlib
 from pipeline.configs import GraspClosedLoopConfig
 from pipeline.engine import run_flow
 from schemas.errors import InputError
+from stages.common.rerun_log import summarize_rrd
 from stages.grasp.closed_loop import POLICIES
 
 TINY = ["calibration_objects=[cylinder]", "objects=[box]", "max_hypotheses=6", "calibration_repeats=2",
@@ -34,7 +35,10 @@ def test_the_closed_loop_flow_calibrates_judges_and_tries_every_policy_on_the_he
     assert sorted(p.name for p in (out / "models").glob("*.joblib")) == [
         "stability-adaboost-tactile_joints.joblib", "stability-hmm_lr-tactile_joints.joblib",
         "stability-klr-tactile_pose.joblib"]
-    assert (out / "rerun" / "closed_loop.rrd").stat().st_size > 10_000
+    entities = summarize_rrd(out / "rerun" / "closed_loop.rrd").entity_paths
+    frames = [p for p in entities if p.startswith("/world/box/hypotheses/") and p.endswith("/approach")]
+    assert len(frames) == 6, "every hypothesis drawn as a gripper frame with its approach"
+    assert {"/world/box/boxes/0", "/world/box/mesh"} <= entities
     report = (out / "report.md").read_text()
     assert "ICRA Table I" in report and "| box | open_loop |" in report
     assert json.loads((out / "manifest.json").read_text())["flow"] == "grasp-closed-loop"

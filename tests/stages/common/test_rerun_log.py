@@ -38,6 +38,7 @@ def write_demo(path: Path, recording_id: str = "test-ep0") -> None:
             rec.points("world/contacts", [[0.01 * step, 0.05, 0.0]], color=(0, 255, 0), radii=0.005)
             rec.scalar("metrics/error", 1.0 / (step + 1))
         rec.line_strip("world/finger/path", [[0, 0, 0], [0.05, 0, 0], [0.1, 0.01, 0]], color=(0, 0, 255))
+        rec.frame("world/gripper", (0.0, 0.0, 0.2), (1.0, 0.0, 0.0, 0.0), axis_length=0.05)
         rec.image("camera/image", np.full((48, 64, 3), (255, 0, 0), dtype=np.uint8))
         rec.set_time(STEPS, 0.1 * STEPS)
         rec.image("camera/image", np.full((48, 64), 128, dtype=np.uint8))
@@ -61,6 +62,7 @@ def test_recording_is_verified_and_holds_the_data(tmp_path: Path) -> None:
         "/world/model",
         "/world/contacts",
         "/world/finger/path",
+        "/world/gripper",
         "/camera",
         "/camera/image",
         "/metrics/error",
@@ -70,6 +72,7 @@ def test_recording_is_verified_and_holds_the_data(tmp_path: Path) -> None:
     assert summary.temporal_rows["/metrics/error"] == STEPS
     assert summary.temporal_rows["/camera/image"] == 2
     assert "/world/model" not in summary.temporal_rows, "mesh is static"
+    assert "/world/gripper" not in summary.temporal_rows, "a planned frame is static"
 
 
 def test_two_recordings_interleaved_in_one_thread(tmp_path: Path) -> None:
