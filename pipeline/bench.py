@@ -221,8 +221,54 @@ def bench_grasp_classify(from_dir: Path | None = None, per_class: int = 20) -> l
     return rows
 
 
+def bench_grasp_plan(objects: tuple[str, ...] = ("cylinder", "box", "pitcher", "detergent"),
+                     plan_attempts: int = 3) -> list[dict]:
+    """The planner's time per object (box decomposition, hypotheses) and the time of one attempt
+    of operation mode: the analytic check on the nominal object and one executed grasp (approach,
+    closing, the physical test) in a world with the execution's uncertainties, on one core.
+
+    `plan_attempts` hypotheses, spread over the object's plan, are judged and executed; the
+    stability judgement itself is `grasp-classify`'s figure.
+    """
+    from stages.grasp.episode import resting_pose
+    from stages.grasp.execution import analytic_grasp, draw_truth, executed_grasp
+    from stages.grasp.objects import grasp_object
+    from stages.grasp.planner import object_boxes, plan_hypotheses
+    from stages.grasp.world import GraspWorld, GraspWorldParams
+    from stages.grasp.tactile import TactileParams
+
+    rows = []
+    for name in objects:
+        model = grasp_object(name)
+        T = resting_pose(model, "standing")
+        started = time.perf_counter()
+        boxes = object_boxes(model)
+        decomposed = time.perf_counter() - started
+        started = time.perf_counter()
+        hypotheses = plan_hypotheses(boxes, T)
+        planned = time.perf_counter() - started
+        chosen = [hypotheses[i] for i in np.linspace(0, len(hypotheses) - 1, plan_attempts).round().astype(int)]
+        rng = np.random.default_rng(0)
+        with GraspWorld(model, GraspWorldParams(), TactileParams()) as world:
+            started = time.perf_counter()
+            for hypothesis in chosen:
+                analytic_grasp(world, hypothesis, T)
+            analytic = (time.perf_counter() - started) / len(chosen)
+            started = time.perf_counter()
+            for hypothesis in chosen:
+                T_true, _ = draw_truth(T, GraspWorldParams(), rng)
+                executed_grasp(world, hypothesis, T_true, rng)
+            executed = (time.perf_counter() - started) / len(chosen)
+        rows.append({"object": name, "mesh faces": len(model.mesh()[1]), "boxes": len(boxes),
+                     "hypotheses": len(hypotheses), "decompose ms": 1000.0 * decomposed,
+                     "hypotheses ms": 1000.0 * planned, "analytic s": analytic, "executed s": executed,
+                     "s per attempt": analytic + executed})
+    return rows
+
+
 BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe, "kde-bandwidth": bench_kde_bandwidth,
-              "track-fps": bench_track_fps, "grasp-sim": bench_grasp_sim, "grasp-classify": bench_grasp_classify}
+              "track-fps": bench_track_fps, "grasp-sim": bench_grasp_sim, "grasp-classify": bench_grasp_classify,
+              "grasp-plan": bench_grasp_plan}
 
 
 def print_rows(name: str, rows: list[dict]) -> None:

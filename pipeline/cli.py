@@ -172,7 +172,7 @@ def _bench(args) -> int:
                "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir),
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
                "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts),
-               "grasp-classify": dict(from_dir=args.from_dir)}
+               "grasp-classify": dict(from_dir=args.from_dir), "grasp-plan": {}}
     for name in [args.name] if args.name else list(BENCHMARKS):
         print_rows(name, BENCHMARKS[name](**options[name]))
     return 0
