@@ -10,13 +10,17 @@ from stages.common.mcap_io import RecordingReader
 
 
 GRASP_RECORDINGS = "grasps-*.mcap"
-"""File names of grasp recordings in a run's `episodes/`; every other `*.mcap` there is a push recording."""
+"""File names of the grasp recordings of `simulate-grasps` in a run's `episodes/`."""
+
+PLANNED_RECORDINGS = "planned-*.mcap"
+"""File names of the executed plans of `simulate-planned`: grasps too, but of the planner, kept
+apart from the grasp data sets. Every other `*.mcap` in `episodes/` is a push recording."""
 
 
 def push_recordings_in(run_dir: Path) -> list[Path]:
     """The push recordings of a run folder, sorted."""
     episodes = Path(run_dir) / "episodes"
-    grasps = set(episodes.glob(GRASP_RECORDINGS))
+    grasps = set(episodes.glob(GRASP_RECORDINGS)) | set(episodes.glob(PLANNED_RECORDINGS))
     return sorted(path for path in episodes.glob("*.mcap") if path not in grasps)
 
 

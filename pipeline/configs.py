@@ -77,7 +77,9 @@ class PushSimConfig(PushRecordingConfig):
 
 @dataclass(frozen=True)
 class DemoConfig(PushRecordingConfig):
-    """The demo: a few pushes of a box, learned and reference predictors, cross-validated."""
+    """The demo: a few pushes of a box, learned and reference predictors, cross-validated; a few
+    grasps of a cylinder, classified; and the closed-loop planner on a held-out object, calibrated
+    on those grasps."""
 
     folds: int = 2
     n_points: int = 200
@@ -90,11 +92,23 @@ class DemoConfig(PushRecordingConfig):
     grasp: GraspExpConfig = field(default_factory=lambda: GraspExpConfig(
         objects=("cylinder",), strategies=("side",), per_class=4, shards=1, max_attempts=200, folds=2,
         experiments=("known",), classifiers=("adaboost", "klr"), features=("tactile+joints", "tactile+pose")))
+    plan_grasps: bool = True  # also plan grasps on a held-out object and run the closed loop (needs `grasps`)
+    closed_loop: GraspClosedLoopConfig = field(default_factory=lambda: GraspClosedLoopConfig(
+        calibration_objects=("cylinder",), objects=("box",), policies=("open_loop", "assess_oneshot"),
+        max_hypotheses=6, trials=4, max_attempts=3, repeated_grasps=0))
 
     def validate(self) -> None:
         super().validate()
         if self.grasps:
             self.grasp.validate()
+        if self.plan_grasps:
+            if not self.grasps:
+                raise InputError("the closed loop calibrates on the demo's grasps: needs grasps = true",
+                                 source="config", field="plan_grasps")
+            if set(self.closed_loop.calibration_objects) != set(self.grasp.objects):
+                raise InputError(f"the demo calibrates on its grasps' objects {list(self.grasp.objects)}: name "
+                                 "those", source="config", field="closed_loop.calibration_objects")
+            self.closed_loop.validate()
         if not 2 <= self.folds <= self.trials:
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
         if self.track_pushes < 0:

@@ -6,6 +6,7 @@ from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.checks import grasp_recordings_in, has_camera
 from pipeline.configs import DemoConfig
 from pipeline.flows.evaluation import evaluate_predictors
+from pipeline.flows.grasp_closed_loop import operate_held_out, plan_held_out
 from pipeline.flows.grasp_experiments import classify_grasps
 from pipeline.flows.grasping import grasp_sim
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
@@ -21,7 +22,8 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     """simulate (and one camera push) → extract → fit and evaluate the forward models (product of
     experts, LWPR, physics, references) → track the camera push with and without the learned
     model → a few balanced grasps of a cylinder, recorded, extracted and classified by stability
-    (cross-validated AdaBoost and KLR) → report."""
+    (cross-validated AdaBoost and KLR) → grasps planned on a held-out box, executed open loop and
+    in operation mode with AdaBoost calibrated on the cylinder's grasps → report."""
     blueprint = FLOW_BLUEPRINTS["demo"]
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
@@ -43,5 +45,10 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     if filmed and trackers:
         track_and_summarise(ctx, "demo", {"demo": (filmed, model)}, trackers=trackers, seed=config.seed)
     if config.grasps and (ctx.from_dir is None or grasp_recordings_in(ctx.from_dir)):
-        classify_grasps(ctx, grasp_sim(ctx, config.grasp), config.grasp, "Grasp stability of the demo's grasps")
+        grasps = grasp_sim(ctx, config.grasp)
+        closed_loop = config.plan_grasps and ctx.from_dir is None  # executing plans is simulation
+        held_out = plan_held_out(ctx, config.closed_loop) if closed_loop else []
+        classify_grasps(ctx, grasps, config.grasp, "Grasp stability of the demo's grasps")
+        if closed_loop:
+            operate_held_out(ctx, config.closed_loop, grasps, held_out)
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from schemas.tables import TABLES
 from stages.common import se3
 from stages.common.figures import save_figure
 from stages.common.parquet_io import read_table, write_table
@@ -38,12 +39,11 @@ def summarise_closed_loop(out_dir: Path, inputs: dict, *, planner: dict, seed: i
 
     Args:
         inputs: `planned` (the held-out objects' planned_grasps parts), `repeated` (the repeated
-            grasps' part) and `results` (the closed_loop_results parts).
+            grasps' part, if any) and `results` (the closed_loop_results parts).
         planner: `preshape`, `offsets` and `max_boxes`, to draw the hypotheses again.
     """
-    planned = pd.concat([read_table(p, "planned_grasps") for p in inputs["planned"]], ignore_index=True)
-    repeated = pd.concat([read_table(p, "planned_grasps") for p in inputs["repeated"]], ignore_index=True)
-    results = pd.concat([read_table(p, "closed_loop_results") for p in inputs["results"]], ignore_index=True)
+    planned, repeated, results = (_gathered(inputs.get(key, []), table) for key, table in (
+        ("planned", "planned_grasps"), ("repeated", "planned_grasps"), ("results", "closed_loop_results")))
     summary = closed_loop_summary(results)
     write_table(planned, out_dir / "tables" / "planned_grasps.parquet", "planned_grasps")
     write_table(planned_levels(planned), out_dir / "tables" / "planned_levels.parquet", "planned_levels")
@@ -55,6 +55,13 @@ def summarise_closed_loop(out_dir: Path, inputs: dict, *, planner: dict, seed: i
     _record(out_dir / "rerun" / "closed_loop.rrd", planned, results, figure, planner, seed)
     overall = summary[summary["object"] == "all"].set_index("policy")
     return {f"{policy} success": float(overall.loc[policy, "success"]) for policy in overall.index}
+
+
+def _gathered(parts: list[Path], table: str) -> pd.DataFrame:
+    """The parts of one table as one frame (no parts: the table, empty)."""
+    if not parts:
+        return pd.DataFrame({name: pd.Series(dtype=object) for name in TABLES[table].names})
+    return pd.concat([read_table(p, table) for p in parts], ignore_index=True)
 
 
 def planned_levels(planned: pd.DataFrame) -> pd.DataFrame:

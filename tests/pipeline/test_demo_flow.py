@@ -15,9 +15,11 @@ from pipeline.flows.demo import TRACK_ID
 from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
-SMALL = ["trials=4", "batch_size=2", "n_points=50"]
+SMALL = ["trials=4", "batch_size=2", "n_points=50", "closed_loop.max_hypotheses=3", "closed_loop.trials=2",
+         "closed_loop.max_attempts=2"]
 GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps", "evaluate-grasps[known/adaboost/tactile+joints]",
-                "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary", "label-ceiling"}
+                "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary", "label-ceiling", "simulate-planned[box]",
+                "calibrate[adaboost/tactile+joints]", "closed-loop[box]", "closed-loop-summary"}
 PREDICTORS = DemoConfig().predictors
 
 
@@ -46,7 +48,8 @@ def test_run_folder_has_every_part(first_run):
                  "rerun/grasps.rrd", "tables/grasp_summary.parquet", "rerun/grasp_results.rrd"):
         assert (first_run / part).is_file(), part
     assert {path.name for path in (first_run / "models").iterdir()} == {
-        f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")}
+        f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")} | {
+        "stability-adaboost-tactile_joints.joblib"}
     steps = pd.read_parquet(first_run / "tables" / "push_steps.parquet")
     assert sorted(steps["trial"].unique()) == [0, 1, 2, 3, TRACK_ID]  # and the filmed push, tracked
     assert steps.groupby("trial").size().tolist() == [151] * 5
@@ -66,6 +69,11 @@ def test_run_folder_has_every_part(first_run):
     judged = pd.read_parquet(first_run / "tables" / "grasp_results.parquet")
     assert set(zip(judged["classifier"], judged["features"])) == {("adaboost", "tactile+joints"), ("klr", "tactile+pose")}
     assert len(judged) == 2 * 2 and "| known | cylinder | own |" in report  # classifiers x folds
+    planned = pd.read_parquet(first_run / "tables" / "planned_grasps.parquet")
+    assert set(planned["object"]) == {"box"} and planned["hypothesis"].nunique() == 3
+    closed = pd.read_parquet(first_run / "tables" / "closed_loop_results.parquet")
+    assert sorted(closed["policy"]) == ["assess_oneshot"] * 2 + ["open_loop"] * 2 and closed["attempts"].le(2).all()
+    assert "| box | open_loop |" in report
 
 
 def test_second_run_is_all_cache_hits_and_cheap(first_run, tmp_path):
@@ -128,7 +136,7 @@ def test_every_mcap_passes_rerun_check_and_the_plain_reader(first_run):
     rerun = str(rerun_executable())
     subprocess.run([rerun, "analytics", "disable"], capture_output=True)
     for path in sorted((first_run / "episodes").glob("*.mcap")):
-        required = GRASP_TOPICS if path.name.startswith("grasps-") else PUSH_REQUIRED_TOPICS
+        required = GRASP_TOPICS if path.name.startswith(("grasps-", "planned-")) else PUSH_REQUIRED_TOPICS
         check = subprocess.run([rerun, "mcap", "check", str(path)], capture_output=True, text=True)
         assert check.returncode == 0, check.stdout + check.stderr
         with open(path, "rb") as handle:
