@@ -469,7 +469,7 @@ class GraspClosedLoopConfig:
     repeats: int = 1
     repeated_grasps: int = 5
     repeated_times: int = 10
-    trials: int = 20
+    trials: int = 50
     max_attempts: int = 5
     preshape: str = "parallel"
     offsets: tuple[float, ...] = OFFSETS

@@ -466,6 +466,9 @@ PLANNED_LEVELS = table(
         *_level_counts(),
         field("stable", pa.int32(), "1", "executions labelled stable"),
         field("unstable", pa.int32(), "1", "executions labelled unstable"),
+        field("nominal_stable", pa.int32(), "1",
+              "executions of hypotheses whose nominal, noiseless grasp was stable: where they fail, the "
+              "uncertainty did it; where the rest fail, the dynamics the analytic measure ignores"),
     ],
 )
 
@@ -495,6 +498,10 @@ CLOSED_LOOP_SUMMARY = table(
         field("attempts", pa.float64(), "1", "mean grasps per trial"),
         field("regrasps_per_success", pa.float64(), "1", "re-grasps (attempts beyond the first) per success"),
         field("seconds_per_attempt", pa.float64(), "s", "wall time per attempt, simulation included"),
+        field("drops_avoided", pa.int32(), "1", "trials open loop dropped and this policy did not (paired)"),
+        field("drops_added", pa.int32(), "1", "trials this policy dropped and open loop did not (paired)"),
+        field("drop_p_value", pa.float64(), "1",
+              "one-sided sign test on the paired trials that this policy drops less often than open loop"),
     ],
 )
 

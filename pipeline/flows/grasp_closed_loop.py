@@ -69,7 +69,8 @@ def operate_held_out(ctx: RunContext, config: GraspClosedLoopConfig, tables: dic
     results = [p for out in ctx.wait(trials, label="closed-loop") for p in out.values()]
     repeated_parts: list[Path] = [] if repeated is None else [
         p for p in ctx.wait([repeated], label="repeated")[0].values() if p.suffix == ".parquet"]
-    ctx.run("closed-loop-summary", summarise_closed_loop, {"planner": planner, "seed": config.seed},
+    ctx.run("closed-loop-summary", summarise_closed_loop,
+            {"planner": planner, "seed": config.seed, "stable_level": config.shake.stable_level},
             {"planned": planned, "repeated": repeated_parts, "results": results})
 
 

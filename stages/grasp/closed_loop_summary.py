@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import binomtest
 
 from schemas.tables import TABLES
 from stages.common import se3
@@ -33,7 +34,8 @@ APPROACH_START = 0.12
 COLOURS = {"success": (60, 180, 75), "dropped": (230, 25, 75), "gave_up": (255, 225, 25), "no_grasp": (128, 128, 128)}
 
 
-def summarise_closed_loop(out_dir: Path, inputs: dict, *, planner: dict, seed: int) -> dict:
+def summarise_closed_loop(out_dir: Path, inputs: dict, *, planner: dict, seed: int,
+                          stable_level: str = "rotated") -> dict:
     """`tables/planned_grasps`, `planned_levels`, `repeated_levels`, `closed_loop_results` and
     `closed_loop_summary`, `figures/closed_loop.png` and `rerun/closed_loop.rrd`.
 
@@ -41,12 +43,13 @@ def summarise_closed_loop(out_dir: Path, inputs: dict, *, planner: dict, seed: i
         inputs: `planned` (the held-out objects' planned_grasps parts), `repeated` (the repeated
             grasps' part, if any) and `results` (the closed_loop_results parts).
         planner: `preshape`, `offsets` and `max_boxes`, to draw the hypotheses again.
+        stable_level: the physical test's lowest stable level (`ShakeParams.stable_level`).
     """
     planned, repeated, results = (_gathered(inputs.get(key, []), table) for key, table in (
         ("planned", "planned_grasps"), ("repeated", "planned_grasps"), ("results", "closed_loop_results")))
     summary = closed_loop_summary(results)
     write_table(planned, out_dir / "tables" / "planned_grasps.parquet", "planned_grasps")
-    write_table(planned_levels(planned), out_dir / "tables" / "planned_levels.parquet", "planned_levels")
+    write_table(planned_levels(planned, stable_level), out_dir / "tables" / "planned_levels.parquet", "planned_levels")
     write_table(repeated_levels(repeated), out_dir / "tables" / "repeated_levels.parquet", "repeated_levels")
     write_table(results, out_dir / "tables" / "closed_loop_results.parquet", "closed_loop_results")
     write_table(summary, out_dir / "tables" / "closed_loop_summary.parquet", "closed_loop_summary")
@@ -64,19 +67,24 @@ def _gathered(parts: list[Path], table: str) -> pd.DataFrame:
     return pd.concat([read_table(p, table) for p in parts], ignore_index=True)
 
 
-def planned_levels(planned: pd.DataFrame) -> pd.DataFrame:
+def planned_levels(planned: pd.DataFrame, stable_level: str = "rotated") -> pd.DataFrame:
     """ICRA Table I: per object and analytic label (s / u), the planned grasps without and with
-    the offsets Δ, the executions ending at each level, and how many were stable and unstable."""
+    the offsets Δ, the executions ending at each level, how many were stable and unstable, and
+    how many were of hypotheses that held in the nominal world (their grasp without uncertainty
+    reached `stable_level`)."""
     frame = planned.assign(label=np.where(planned["analytic_stable"], "s", "u"),
                            planned=planned["hypothesis"].map(lambda name: re.sub(r"@\d+mm", "", name)))
+    held = LEVELS[LEVELS.index(stable_level):]
     rows = []
     for (object, label), group in frame.groupby(["object", "label"], sort=True):
         counts = group["level"].value_counts()
         rows.append({"object": object, "analytic": label, "planned": group["planned"].nunique(),
                      "with_offsets": group["hypothesis"].nunique(),
                      **{level: int(counts.get(level, 0)) for level in LEVELS},
-                     "stable": int(group["stable"].sum()), "unstable": int((~group["stable"]).sum())})
-    return pd.DataFrame(rows, columns=["object", "analytic", "planned", "with_offsets", *LEVELS, "stable", "unstable"])
+                     "stable": int(group["stable"].sum()), "unstable": int((~group["stable"]).sum()),
+                     "nominal_stable": int(group["analytic_level"].isin(held).sum())})
+    return pd.DataFrame(rows, columns=["object", "analytic", "planned", "with_offsets", *LEVELS, "stable", "unstable",
+                                       "nominal_stable"])
 
 
 def repeated_levels(repeated: pd.DataFrame) -> pd.DataFrame:
@@ -103,10 +111,26 @@ def closed_loop_summary(results: pd.DataFrame) -> pd.DataFrame:
     rows = []
     order = [p for p in POLICIES if p in set(results["policy"])]
     for object in [*sorted(set(results["object"])), "all"]:
+        mine = results[(results["object"] == object) | (object == "all")]
         for policy in order:
-            group = results[(results["policy"] == policy) & ((results["object"] == object) | (object == "all"))]
-            rows.append({"object": object, "policy": policy, **rates(group)})
+            group = mine[mine["policy"] == policy]
+            if len(group):  # a policy not tried on this object has no rates
+                rows.append({"object": object, "policy": policy, **rates(group), **_paired_drops(mine, policy)})
     return pd.DataFrame(rows)
+
+
+def _paired_drops(results: pd.DataFrame, policy: str) -> dict:
+    """Against open loop on the same trials (same placements, same palm errors): the trials whose
+    drop one policy avoided and the other did not, and the sign test's one-sided p-value that
+    `policy` drops less. Policies meet the same trials, so pairing removes the trials' own spread."""
+    paired = results[results["policy"] == policy].merge(results[results["policy"] == "open_loop"],
+                                                          on=["object", "trial"], suffixes=("", "_open"))
+    if policy == "open_loop" or paired.empty:
+        return {"drops_avoided": 0, "drops_added": 0, "drop_p_value": float("nan")}
+    avoided = int((paired["dropped_open"] & ~paired["dropped"]).sum())
+    added = int((paired["dropped"] & ~paired["dropped_open"]).sum())
+    p_value = binomtest(avoided, avoided + added, 0.5, alternative="greater").pvalue if avoided + added else 1.0
+    return {"drops_avoided": avoided, "drops_added": added, "drop_p_value": float(p_value)}
 
 
 def outcomes_figure(results: pd.DataFrame):
