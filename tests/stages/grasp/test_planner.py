@@ -78,3 +78,16 @@ def test_a_bottle_splits_into_body_and_neck_and_plans_the_same_for_the_same_seed
     assert len(boxes) == 2 and sum(b.volume for b in boxes) < 0.9 * bounding_box(vertices).volume
     first = [h.name for h in plan_hypotheses(boxes, np.eye(4))]
     assert first == [h.name for h in plan_hypotheses(object_boxes(bottle, seed=3), np.eye(4))]
+
+
+def test_a_users_mesh_file_is_planned_like_a_built_in_object(tmp_path):
+    vertices, faces = _box_mesh((0.025, 0.02, 0.05))  # half sizes: a 5 × 4 × 10 cm carton
+    tilted = se3.transform_points(se3.from_euler6([0.0, 0.0, 0.0, 0.0, 0.0, 0.4]), vertices)
+    path = tmp_path / "carton.obj"
+    path.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in tilted)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces))
+    carton = grasp_object(str(path))
+    [box] = object_boxes(carton)
+    assert np.allclose(np.sort(box.half_extents), [0.02, 0.025, 0.05], atol=1e-6)
+    hypotheses = plan_hypotheses([box], resting_pose(carton, "standing"))
+    assert hypotheses and all(np.linalg.norm(h.plan.approach) == pytest.approx(1.0) for h in hypotheses)
