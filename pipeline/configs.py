@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pipeline.home import PROJECT_ROOT
 from schemas.errors import InputError
 from stages.grasp.closed_loop import POLICIES
 from stages.grasp.episode import PLACEMENTS, GraspSetup
@@ -22,6 +23,7 @@ from stages.grasp.strategies import PRESHAPES, STRATEGIES, paper_strategies
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorldParams
 from stages.push.camera import CameraParams
+from stages.push.mit_push import TIP_RADIUS, scan_mit_push
 from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
 from stages.push.plans import FAMILIES, POLYFLAP_FAMILIES
@@ -515,3 +517,32 @@ class GraspClosedLoopConfig:
         if not self.offsets or min(self.offsets) < 0:
             raise InputError("needs offsets of at least 0 m", source="config", field="offsets")
 
+
+
+SHARED_DATASETS = PROJECT_ROOT.parent / "shared" / "datasets"
+"""The real data sets kept beside the project (`../shared/datasets/`), read in place, never copied."""
+
+
+@dataclass(frozen=True)
+class ImportMitPushConfig:
+    """`import-mit-push`: the MIT pushing data set as push recordings and tables. `path` is the
+    folder holding the data set folders (`train/`, `test_butter/`, …) and the shapes' `obj/`;
+    empty, the shared copy beside the project (`../shared/datasets/mit-push-abs`). A file that
+    cannot be read stops the import, unless `skip_bad`."""
+
+    path: str = ""
+    skip_bad: bool = False
+    tip_radius: float = TIP_RADIUS
+
+    def folder(self) -> Path:
+        """The data set folder this config names."""
+        return Path(self.path) if self.path else SHARED_DATASETS / "mit-push-abs"
+
+    def validate(self) -> None:
+        """Every push file readable (or skipped), every shape with its mesh; a missing folder says so."""
+        if not self.tip_radius > 0:
+            raise InputError("must be positive", source="config", field="tip_radius")
+        if not self.path and not self.folder().is_dir():
+            raise InputError("the shared data sets are not beside the project: give the data set folder with "
+                             "--set path=DIR", source=self.folder(), field="path")
+        scan_mit_push(self.folder(), self.skip_bad)

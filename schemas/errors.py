@@ -11,6 +11,7 @@ class InputError(ValueError):
     """
 
     def __init__(self, message: str, source: object | None = None, field: str | None = None):
+        self.reason = message
         self.source = None if source is None else str(source)
         self.field = field
         where = ": ".join(part for part in (self.source, f"field '{field}'" if field else None) if part)

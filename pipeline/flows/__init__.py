@@ -14,8 +14,8 @@ from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
-                              GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, PushExperimentConfig,
-                              PushSimConfig, TrackConfig, TrackExpConfig)
+                              GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, ImportMitPushConfig,
+                              PushExperimentConfig, PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -89,6 +89,9 @@ FLOWS = {
                                       "held-out objects: analytic vs executed stability (ICRA Tables I, II), "
                                       "calibration, and open-loop vs classifier-assessed re-grasping",
                  GraspClosedLoopConfig, "pipeline.flows.grasp_closed_loop:grasp_closed_loop"),
+        FlowSpec("import-mit-push", "import the MIT pushing data set (real pushes, motion capture) into push "
+                                    "recordings and tables: planar poses as SE(3), shapes registered as objects",
+                 ImportMitPushConfig, "pipeline.flows.imports:import_mit_push_flow"),
     )
 }
 

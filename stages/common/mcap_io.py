@@ -340,6 +340,14 @@ class RecordingWriter:
         self._mcap.add_metadata(name, dict(data))
 
 
+    def attachment(self, name: str, media_type: str, data: bytes) -> None:
+        """Attaches a file to the recording (e.g. an object's mesh, ``model/obj``), so the recording
+        carries what it needs to be read on another machine."""
+        if self._mcap is None:
+            raise RuntimeError("RecordingWriter is used outside its `with` block")
+        self._mcap.add_attachment(create_time=0, log_time=0, name=name, media_type=media_type, data=bytes(data))
+
+
 class _JsonDecoderFactory(DecoderFactory):
     """Decodes JSON messages to dicts (the mcap package ships no JSON decoder)."""
 
@@ -426,6 +434,14 @@ class RecordingReader:
             return {record.name: dict(record.metadata) for record in reader.iter_metadata()}
         except _READ_ERRORS as error:
             raise InputError(f"unreadable metadata: {error}", source=self.path) from None
+
+    def attachments(self) -> dict[str, tuple[str, bytes]]:
+        """Attachment name -> (media type, bytes), for every file attached to the recording."""
+        reader = self._open()
+        try:
+            return {record.name: (record.media_type, bytes(record.data)) for record in reader.iter_attachments()}
+        except _READ_ERRORS as error:
+            raise InputError(f"unreadable attachments: {error}", source=self.path) from None
 
     def require(self, topics: Iterable[str]) -> None:
         """Checks that the file has each topic, with the contract's schema name and encoding.

@@ -17,6 +17,7 @@ from stages.common import se3
 from stages.common.mcap_io import RecordingReader
 from stages.common.parquet_io import write_table
 from stages.common.rerun_log import Recording
+from stages.push.object_registry import register_recorded_objects
 from stages.push.objects import load_object
 from stages.push.simulate import DEFAULT_DATASET
 from stages.push.trials import poses_of
@@ -51,13 +52,14 @@ def extract_push(out_dir: Path, inputs: dict, *, blueprint: dict | None = None, 
 
 
 def read_push_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The steps and trial rows of one push recording.
+    """The steps and trial rows of one push recording; registers the objects it carries.
 
     Raises:
         InputError: the file misses a required channel, has one of the wrong schema, or has no trials.
     """
     reader = RecordingReader(path)
     reader.require(PUSH_REQUIRED_TOPICS)
+    register_recorded_objects(reader)  # the shapes of imported data sets, so their trials load
     trial_meta = {name: m for name, m in reader.metadata().items() if name.startswith("trial/")}
     if not trial_meta:
         raise InputError("no trial metadata records", source=path, field="trial/*")

@@ -19,6 +19,7 @@ from scipy.spatial import ConvexHull, Delaunay
 from schemas.errors import InputError
 from stages.common import se3
 from stages.push.object_files import DEFAULT_MASS, read_obj, read_urdf
+from stages.push.object_registry import registered
 
 
 @dataclass(frozen=True)
@@ -189,7 +190,8 @@ BUILTIN = {
 
 
 def load_object(name: str) -> ObjectModel:
-    """A built-in object by name, or a user object from an `.obj` or `.urdf` file path.
+    """A built-in object by name, an imported data set's registered shape (`stages.push.object_registry`),
+    or a user object from an `.obj` or `.urdf` file path.
 
     Raises:
         InputError: an unknown name, or a file that is missing or cannot be read.
@@ -201,6 +203,11 @@ def load_object(name: str) -> ObjectModel:
             return polyflap(angle_deg=float(name.partition(":")[2]))
         except ValueError:
             raise InputError("expected polyflap:ANGLE in degrees", source="config", field="object") from None
+    found = registered(name)
+    if found is not None:  # the shape of an imported data set
+        mesh, mass = found
+        vertices, faces = read_obj(mesh)
+        return ObjectModel(name, (Part("mesh", (), np.eye(4), vertices, faces),), mass, color=(0.6, 0.6, 0.65))
     path = Path(name)
     if path.suffix.lower() == ".obj":
         vertices, faces = read_obj(path)
@@ -210,5 +217,6 @@ def load_object(name: str) -> ObjectModel:
         found = read_urdf(path)
         part = Part("mesh", (), np.eye(4), found["vertices"], found["faces"])
         return ObjectModel(str(path.resolve()), (part,), found["mass"], found["color"], urdf=str(path.resolve()))
-    raise InputError(f"unknown object (built-in: {', '.join(sorted(BUILTIN))}; or a path to an .obj or .urdf file)",
+    raise InputError(f"unknown object (built-in: {', '.join(sorted(BUILTIN))}; a registered shape of an imported "
+                     "data set; or a path to an .obj or .urdf file)",
                      source="config", field="object")
