@@ -14,14 +14,19 @@ GRASP_RECORDINGS = "grasps-*.mcap"
 
 PLANNED_RECORDINGS = "planned-*.mcap"
 """File names of the executed plans of `simulate-planned`: grasps too, but of the planner, kept
-apart from the grasp data sets. Every other `*.mcap` in `episodes/` is a push recording."""
+apart from the grasp data sets."""
+
+TOUCH_RECORDINGS = "touch-*.mcap"
+"""File names of imported real grasps (`import-bts3`). Every other `*.mcap` in `episodes/` is a push
+recording."""
 
 
 def push_recordings_in(run_dir: Path) -> list[Path]:
     """The push recordings of a run folder, sorted."""
     episodes = Path(run_dir) / "episodes"
-    grasps = set(episodes.glob(GRASP_RECORDINGS)) | set(episodes.glob(PLANNED_RECORDINGS))
-    return sorted(path for path in episodes.glob("*.mcap") if path not in grasps)
+    others = {path for pattern in (GRASP_RECORDINGS, PLANNED_RECORDINGS, TOUCH_RECORDINGS)
+              for path in episodes.glob(pattern)}
+    return sorted(path for path in episodes.glob("*.mcap") if path not in others)
 
 
 def grasp_recordings_in(run_dir: Path) -> list[Path]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pipeline.home import PROJECT_ROOT
 from schemas.errors import InputError
+from stages.grasp.bts3 import scan_bts3
 from stages.grasp.closed_loop import POLICIES
 from stages.grasp.episode import PLACEMENTS, GraspSetup
 from stages.grasp.execution import AnalyticThresholds, Uncertainty
@@ -542,7 +543,32 @@ class ImportMitPushConfig:
         """Every push file readable (or skipped), every shape with its mesh; a missing folder says so."""
         if not self.tip_radius > 0:
             raise InputError("must be positive", source="config", field="tip_radius")
-        if not self.path and not self.folder().is_dir():
-            raise InputError("the shared data sets are not beside the project: give the data set folder with "
-                             "--set path=DIR", source=self.folder(), field="path")
+        _check_shared(self.path, self.folder())
         scan_mit_push(self.folder(), self.skip_bad)
+
+
+@dataclass(frozen=True)
+class ImportBts3Config:
+    """`import-bts3`: the BTS3 grasp stability set (BioTac SP electrodes, palm down and palm side) as
+    touch recordings and `tables/touch_grasps.parquet`. `path` is the folder of its CSV files; empty,
+    the shared copy beside the project (`../shared/datasets/bts3`). A file that cannot be read stops
+    the import, unless `skip_bad`."""
+
+    path: str = ""
+    skip_bad: bool = False
+
+    def folder(self) -> Path:
+        """The data set folder this config names."""
+        return Path(self.path) if self.path else SHARED_DATASETS / "bts3"
+
+    def validate(self) -> None:
+        """Every file readable (or skipped); a missing folder says so."""
+        _check_shared(self.path, self.folder())
+        scan_bts3(self.folder(), self.skip_bad)
+
+
+def _check_shared(path: str, folder: Path) -> None:
+    """A missing shared data set folder is an error that says how to name another."""
+    if not path and not folder.is_dir():
+        raise InputError("the shared data sets are not beside the project: give the data set folder with "
+                         "--set path=DIR", source=folder, field="path")

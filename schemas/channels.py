@@ -50,6 +50,8 @@ CHANNELS: MappingProxyType[str, ChannelSpec] = MappingProxyType(
         "/grasp/hand_pose": ChannelSpec("foxglove.PoseInFrame", PROTOBUF),  # the wrist (palm frame)
         "/grasp/object_pose": ChannelSpec("foxglove.PoseInFrame", PROTOBUF),
         "/grasp/result": ChannelSpec("dexter.GraspResult", JSON),
+        "/touch/electrodes": ChannelSpec("dexter.ElectrodeFrame", JSON),  # real tactile sensors' electrodes
+        "/touch/label": ChannelSpec("dexter.TouchLabel", JSON),
     }
 )
 """Topic -> what it carries, for every topic a push or grasp recording may have."""
@@ -57,10 +59,14 @@ CHANNELS: MappingProxyType[str, ChannelSpec] = MappingProxyType(
 GRASP_TOPICS = frozenset(topic for topic in CHANNELS if topic.startswith("/grasp/"))
 """Topics every grasp recording has (and only those)."""
 
+TOUCH_TOPICS = frozenset(topic for topic in CHANNELS if topic.startswith("/touch/"))
+"""Topics every recording of imported real grasps has: a tactile snapshot per grasp and its label,
+for sensors that are not our hand's pads (electrodes rather than texel grids; no joints, no poses)."""
+
 PUSH_OPTIONAL_TOPICS = frozenset({"/camera/image", "/camera/calibration", "/tf"})
 """Topics a push recording may lack: the camera and the transform tree."""
 
-PUSH_REQUIRED_TOPICS = frozenset(CHANNELS) - PUSH_OPTIONAL_TOPICS - GRASP_TOPICS
+PUSH_REQUIRED_TOPICS = frozenset(CHANNELS) - PUSH_OPTIONAL_TOPICS - GRASP_TOPICS - TOUCH_TOPICS
 """Topics every push recording has."""
 
 

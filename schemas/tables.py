@@ -505,3 +505,31 @@ CLOSED_LOOP_SUMMARY = table(
     ],
 )
 
+
+TOUCH_GRASPS = table(
+    "touch_grasps",
+    "One row per imported real grasp with electrode tactile sensors (BTS3): its label and the snapshot of "
+    "every electrode after closing (stages.grasp.extract_touch).",
+    [
+        field("grasp", pa.string(), "", "grasp id: data set, orientation and row"),
+        field("object", pa.string(), "", "object name, as the data set names it"),
+        field("orientation", pa.string(), "", "the hand's orientation: palm_down or palm_side"),
+        field("stable", pa.bool_(), "", "the object did not slip"),
+        field("row", pa.int32(), "", "the grasp's row in its source file (1: first data row)"),
+        *[field(f"{sensor}_{k}", pa.float64(), "1", f"electrode {k} of the {name} sensor, raw value")
+          for sensor, name in (("ff", "index finger's"), ("mf", "middle finger's"), ("th", "thumb's"))
+          for k in range(1, 25)],
+    ],
+)
+
+TOUCH_COUNTS = table(
+    "touch_counts",
+    "Per orientation of the imported real grasps (and 'all'): how many, how many stable, of how many objects.",
+    [
+        field("orientation", pa.string(), "", "palm_down, palm_side or all"),
+        field("grasps", pa.int32(), "1", "grasps"),
+        field("stable", pa.int32(), "1", "grasps whose object did not slip"),
+        field("slipped", pa.int32(), "1", "grasps whose object slipped"),
+        field("objects", pa.int32(), "1", "distinct objects"),
+    ],
+)

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
-                              GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, ImportMitPushConfig,
-                              PushExperimentConfig, PushSimConfig, TrackConfig, TrackExpConfig)
+                              GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, ImportBts3Config,
+                              ImportMitPushConfig, PushExperimentConfig, PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -92,6 +92,9 @@ FLOWS = {
         FlowSpec("import-mit-push", "import the MIT pushing data set (real pushes, motion capture) into push "
                                     "recordings and tables: planar poses as SE(3), shapes registered as objects",
                  ImportMitPushConfig, "pipeline.flows.imports:import_mit_push_flow"),
+        FlowSpec("import-bts3", "import the BTS3 grasp stability set (real BioTac SP electrodes, palm down and "
+                                "side; Zapata-Impata et al. 2018) into touch recordings and tables",
+                 ImportBts3Config, "pipeline.flows.imports:import_bts3_flow"),
     )
 }
 

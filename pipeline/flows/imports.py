@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
-from pipeline.configs import ImportMitPushConfig
+from pipeline.configs import ImportBts3Config, ImportMitPushConfig
 from pipeline.run import RunContext
+from stages.grasp.bts3 import scan_bts3
+from stages.grasp.extract_touch import extract_touch
+from stages.grasp.import_bts3 import import_bts3
 from stages.push.extract import extract_push
 from stages.push.import_mit import import_mit_push
 from stages.push.mit_push import scan_mit_push
@@ -20,3 +23,10 @@ def import_mit_push_flow(ctx: RunContext, config: ImportMitPushConfig) -> None:
                          {"pushes": pushes, "meshes": ctx.digest_files(files.meshes)})
     ctx.run("extract", extract_push, {"blueprint": FLOW_BLUEPRINTS["push-sim"], "camera_trials": 0},
             {"episodes": sorted(path for path in recordings.values() if path.suffix == ".mcap")})
+
+
+def import_bts3_flow(ctx: RunContext, config: ImportBts3Config) -> None:
+    """import-bts3 (one touch recording per file) → extract-touch → report."""
+    files, skipped = scan_bts3(config.folder(), config.skip_bad)
+    recordings = ctx.run("import-bts3", import_bts3, {"skipped": sorted(skipped)}, {"files": ctx.digest_files(files)})
+    ctx.run("extract-touch", extract_touch, {}, {"episodes": sorted(p for p in recordings.values() if p.suffix == ".mcap")})

@@ -372,6 +372,16 @@ class Recording:
                                       radii=rr.Radius.ui_points(radius)), static=False)
 
     @_strict
+    def bar_chart(self, entity: str, values: ArrayLike, color: ArrayLike | None = None) -> None:
+        """Log one bar chart at the current time, e.g. a tactile sensor's electrodes.
+
+        Args:
+            values: ``(N,)`` bar heights.
+            color: RGB or RGBA, 0-255.
+        """
+        self._log(entity, rr.BarChart(np.asarray(values, dtype=float), color=color), static=False)
+
+    @_strict
     def scalar(self, entity: str, value: float) -> None:
         """Log one sample of a time series at the current step and time.
 

@@ -165,6 +165,8 @@ def scan_mit_push(folder: str | Path, skip_bad: bool = False) -> MitPushFiles:
             skipped[str(path.relative_to(folder))] = error.reason
             continue
         pushes.append(path)
+    if not pushes:
+        raise InputError("every push file was skipped as unreadable", source=folder, field="path")
     meshes = []
     for shape in sorted(shapes):
         mesh = folder / "obj" / f"{shape}.obj"

@@ -37,6 +37,7 @@ def write_demo(path: Path, recording_id: str = "test-ep0") -> None:
             rec.pose("world/object", (0.01 * step, 0.0, 0.02), (0.0, 0.0, 0.0, 1.0))
             rec.points("world/contacts", [[0.01 * step, 0.05, 0.0]], color=(0, 255, 0), radii=0.005)
             rec.scalar("metrics/error", 1.0 / (step + 1))
+            rec.bar_chart("touch/ff", np.arange(24.0) * step, color=(60, 180, 75))
         rec.line_strip("world/finger/path", [[0, 0, 0], [0.05, 0, 0], [0.1, 0.01, 0]], color=(0, 0, 255))
         rec.frame("world/gripper", (0.0, 0.0, 0.2), (1.0, 0.0, 0.0, 0.0), axis_length=0.05)
         rec.image("camera/image", np.full((48, 64, 3), (255, 0, 0), dtype=np.uint8))
@@ -70,6 +71,7 @@ def test_recording_is_verified_and_holds_the_data(tmp_path: Path) -> None:
     } <= summary.entity_paths
     assert summary.temporal_rows["/world/object"] == STEPS
     assert summary.temporal_rows["/metrics/error"] == STEPS
+    assert summary.temporal_rows["/touch/ff"] == STEPS
     assert summary.temporal_rows["/camera/image"] == 2
     assert "/world/model" not in summary.temporal_rows, "mesh is static"
     assert "/world/gripper" not in summary.temporal_rows, "a planned frame is static"
