@@ -14,6 +14,8 @@ from schemas.errors import InputError
 from stages.grasp.bts3 import scan_bts3
 from stages.grasp.closed_loop import POLICIES
 from stages.grasp.episode import PLACEMENTS, GraspSetup
+from stages.grasp.evaluate_touch import ORIENTATIONS as TOUCH_ORIENTATIONS
+from stages.grasp.evaluate_touch import PROTOCOLS, TOUCH_CLASSIFIERS
 from stages.grasp.execution import AnalyticThresholds, Uncertainty
 from stages.grasp.exploration import EXPLORATIONS, seeds_of
 from stages.grasp.objects import grasp_object
@@ -21,6 +23,7 @@ from stages.grasp.physical_test import LEVELS, ShakeParams
 from stages.grasp.simulate import GRASP_WINDOW_NS
 from stages.grasp.planner import OFFSETS
 from stages.grasp.strategies import PRESHAPES, STRATEGIES, paper_strategies
+from stages.grasp.touch_features import TOUCH_FEATURES
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorldParams
 from stages.push.camera import CameraParams
@@ -572,3 +575,30 @@ def _check_shared(path: str, folder: Path) -> None:
     if not path and not folder.is_dir():
         raise InputError("the shared data sets are not beside the project: give the data set folder with "
                          "--set path=DIR", source=folder, field="path")
+
+
+@dataclass(frozen=True)
+class GraspRealConfig(ImportBts3Config):
+    """`grasp-real`: the one-shot stability classifiers of the papers on the BTS3 grasps, under the
+    data set authors' protocol (`stratified` 10-fold) and with whole objects held out (`objects`),
+    palm down, palm side and both, on the raw electrodes and on per-sensor summaries."""
+
+    protocols: tuple[str, ...] = PROTOCOLS
+    orientations: tuple[str, ...] = TOUCH_ORIENTATIONS
+    classifiers: tuple[str, ...] = TOUCH_CLASSIFIERS
+    features: tuple[str, ...] = TOUCH_FEATURES
+    folds: int = 10
+    seed: int = 0
+
+    def validate(self) -> None:
+        """Known names in every list, at least two folds, and the files readable."""
+        for key, known in (("protocols", PROTOCOLS), ("orientations", TOUCH_ORIENTATIONS),
+                           ("classifiers", TOUCH_CLASSIFIERS), ("features", TOUCH_FEATURES)):
+            values = getattr(self, key)
+            unknown = [value for value in values if value not in known]
+            if not values or unknown:
+                raise InputError(f"needs some of {', '.join(known)}" + (f", not '{unknown[0]}'" if unknown else ""),
+                                 source="config", field=key)
+        if self.folds < 2:
+            raise InputError("must be at least 2", source="config", field="folds")
+        super().validate()

@@ -533,3 +533,48 @@ TOUCH_COUNTS = table(
         field("objects", pa.int32(), "1", "distinct objects"),
     ],
 )
+
+TOUCH_RESULTS = table(
+    "touch_results",
+    "One row per fold of a stability classifier on imported real grasps (stages.grasp.evaluate_touch).",
+    [
+        field("protocol", pa.string(), "", "stratified (10-fold by label) or objects (whole objects held out)"),
+        field("orientation", pa.string(), "", "palm_down, palm_side or both"),
+        field("classifier", pa.string(), "", "adaboost, svm, svm_grid or klr"),
+        field("features", pa.string(), "", "electrodes (the 72 raw values) or summary (per sensor mean, std, "
+              "min, max)"),
+        field("fold", pa.int32(), "", "fold index"),
+        field("rate", pa.float64(), "1", "share of the fold's test grasps classified correctly"),
+        field("n_train", pa.int32(), "1", "training grasps"),
+        field("n_test", pa.int32(), "1", "test grasps"),
+        field("train_seconds", pa.float64(), "s", "time to fit the classifier (its inner search included)"),
+        field("classify_ms", pa.float64(), "ms", "time to judge one grasp"),
+    ],
+)
+
+TOUCH_SUMMARY = table(
+    "touch_summary",
+    "Per protocol, orientation, classifier and features: the folds' mean rate on imported real grasps.",
+    [
+        field("protocol", pa.string(), "", "stratified or objects"),
+        field("orientation", pa.string(), "", "palm_down, palm_side or both"),
+        field("classifier", pa.string(), "", "adaboost, svm, svm_grid or klr"),
+        field("features", pa.string(), "", "electrodes or summary"),
+        field("folds", pa.int32(), "1", "folds"),
+        field("rate", pa.float64(), "1", "mean share of test grasps classified correctly"),
+        field("rate_sd", pa.float64(), "1", "standard deviation of the rate over the folds"),
+    ],
+)
+
+REAL_PUBLISHED = table(
+    "real_published",
+    "Published figures on the real data sets, to set beside ours (datasets/reference/real_published.csv).",
+    [
+        field("protocol", pa.string(), "", "how the figure was measured (stratified, one-step, …)"),
+        field("orientation", pa.string(), "", "which part of the data set (both, abs, …)"),
+        field("model", pa.string(), "", "the published model"),
+        field("metric", pa.string(), "", "accuracy or nmse"),
+        field("value", pa.float64(), "1", "the published figure"),
+        field("source", pa.string(), "", "where it was published"),
+    ],
+)

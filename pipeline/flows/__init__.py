@@ -14,8 +14,8 @@ from pathlib import Path
 
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
-                              GraspKlrConfig, GraspPrimitivesConfig, GraspSamplesConfig, GraspSimConfig, ImportBts3Config,
-                              ImportMitPushConfig, PushExperimentConfig, PushSimConfig, TrackConfig, TrackExpConfig)
+                              GraspKlrConfig, GraspPrimitivesConfig, GraspRealConfig, GraspSamplesConfig, GraspSimConfig,
+                              ImportBts3Config, ImportMitPushConfig, PushExperimentConfig, PushSimConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -95,6 +95,9 @@ FLOWS = {
         FlowSpec("import-bts3", "import the BTS3 grasp stability set (real BioTac SP electrodes, palm down and "
                                 "side; Zapata-Impata et al. 2018) into touch recordings and tables",
                  ImportBts3Config, "pipeline.flows.imports:import_bts3_flow"),
+        FlowSpec("grasp-real", "the papers' one-shot stability classifiers (AdaBoost, SVM, KLR) on the real BTS3 "
+                               "grasps: stratified 10-fold and objects held out; palm down, side, both",
+                 GraspRealConfig, "pipeline.flows.real:grasp_real"),
     )
 }
 

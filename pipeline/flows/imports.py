@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.configs import ImportBts3Config, ImportMitPushConfig
 from pipeline.run import RunContext
@@ -27,6 +29,12 @@ def import_mit_push_flow(ctx: RunContext, config: ImportMitPushConfig) -> None:
 
 def import_bts3_flow(ctx: RunContext, config: ImportBts3Config) -> None:
     """import-bts3 (one touch recording per file) → extract-touch → report."""
+    touch_tables(ctx, config)
+
+
+def touch_tables(ctx: RunContext, config: ImportBts3Config) -> dict[str, Path]:
+    """import-bts3 → extract-touch; returns the extraction's outputs (the tables)."""
     files, skipped = scan_bts3(config.folder(), config.skip_bad)
     recordings = ctx.run("import-bts3", import_bts3, {"skipped": sorted(skipped)}, {"files": ctx.digest_files(files)})
-    ctx.run("extract-touch", extract_touch, {}, {"episodes": sorted(p for p in recordings.values() if p.suffix == ".mcap")})
+    return ctx.run("extract-touch", extract_touch, {},
+                   {"episodes": sorted(p for p in recordings.values() if p.suffix == ".mcap")})

@@ -12,7 +12,8 @@ The weights minimise −Σ log p(y_i | x_i) + c vᵀKv (Eq. 4) by Newton's metho
 the kernel: `tactile` (K_t), `pose` (K_g K_a) or `both`.
 
 Inputs are rows of `KLR_COLUMNS` (`GraspData.touch_and_pose`): the 36 moments, the gripper pose
-in the object frame (x, y, z, qx, qy, qz, qw) and the approach angle.
+in the object frame (x, y, z, qx, qy, qz, qw) and the approach angle; or, for the tactile kernel
+alone, any number of tactile values (`tactile_columns`), as a real hand's electrodes give.
 """
 
 from __future__ import annotations
@@ -63,11 +64,13 @@ class KernelLogisticRegression(ClassifierMixin, BaseEstimator):
         sigma_a: approach-angle bandwidth, rad.
         c: regularisation constant of Eq. (4).
         max_iter, tol: Newton iterations and the step size (in v) that ends them.
+        tactile_columns: with `features="tactile"`, rows of this many tactile values of any sensor
+            (a real hand's electrodes, say) instead of `KLR_COLUMNS`; None: `KLR_COLUMNS`.
     """
 
     def __init__(self, features: str = "both", sigma_t: float = 2.0, sigma_p: float = 0.02,
                  orientation_deg: float = 20.0, sigma_a: float = 0.3, c: float = 0.01, max_iter: int = 50,
-                 tol: float = 1e-8):
+                 tol: float = 1e-8, tactile_columns: int | None = None):
         self.features = features
         self.sigma_t = sigma_t
         self.sigma_p = sigma_p
@@ -76,6 +79,7 @@ class KernelLogisticRegression(ClassifierMixin, BaseEstimator):
         self.c = c
         self.max_iter = max_iter
         self.tol = tol
+        self.tactile_columns = tactile_columns
 
     def fit(self, X, y) -> KernelLogisticRegression:
         if self.features not in KERNELS:
@@ -86,8 +90,8 @@ class KernelLogisticRegression(ClassifierMixin, BaseEstimator):
         if len(self.classes_) != 2:
             raise ValueError(f"needs two classes, got {len(self.classes_)}")
         target = (y == self.classes_[1]).astype(float)
-        self.mean_ = X[:, _TACTILE].mean(axis=0)
-        self.scale_ = X[:, _TACTILE].std(axis=0)
+        self.mean_ = X[:, self._tactile()].mean(axis=0)
+        self.scale_ = X[:, self._tactile()].std(axis=0)
         self.scale_[self.scale_ == 0.0] = 1.0
         self.X_ = X
         K = self._kernel(X, X)
@@ -107,14 +111,23 @@ class KernelLogisticRegression(ClassifierMixin, BaseEstimator):
     def predict(self, X) -> np.ndarray:
         return self.classes_[(self.decision_function(X) > 0.0).astype(int)]
 
+    def _tactile(self) -> slice:
+        return _TACTILE if self.tactile_columns is None else slice(0, self.tactile_columns)
+
     def _check_width(self, X: np.ndarray) -> None:
-        if X.shape[1] != len(KLR_COLUMNS):
+        if self.tactile_columns is not None:
+            if self.features != "tactile":
+                raise ValueError(f"tactile_columns needs features='tactile', got {self.features!r}")
+            if X.shape[1] != self.tactile_columns:
+                raise ValueError(f"X must have tactile_columns={self.tactile_columns} columns, got {X.shape[1]}")
+        elif X.shape[1] != len(KLR_COLUMNS):
             raise ValueError(f"X must have the {len(KLR_COLUMNS)} columns of KLR_COLUMNS, got {X.shape[1]}")
 
     def _kernel(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         K = np.ones((len(A), len(B)))
         if self.features in ("tactile", "both"):
-            K *= _gaussian((A[:, _TACTILE] - self.mean_) / self.scale_, (B[:, _TACTILE] - self.mean_) / self.scale_,
+            tactile = self._tactile()
+            K *= _gaussian((A[:, tactile] - self.mean_) / self.scale_, (B[:, tactile] - self.mean_) / self.scale_,
                            self.sigma_t)
         if self.features in ("pose", "both"):
             K *= _gaussian(A[:, _POSITION], B[:, _POSITION], self.sigma_p)

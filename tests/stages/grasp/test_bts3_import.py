@@ -86,3 +86,39 @@ def test_the_import_flow_writes_recordings_tables_and_a_report(small_set, tmp_pa
     out = run_flow("import-bts3", config, tmp_path / "run", show_progress=False)
     assert len(pd.read_parquet(out / "tables" / "touch_grasps.parquet")) == 2 * ROWS
     assert (out / "rerun" / "touch.rrd").is_file() and f"| all | {2 * ROWS} |" in (out / "report.md").read_text()
+
+
+def test_grasp_real_runs_every_protocol_and_beats_chance_on_real_touch(small_set, tmp_path):
+    from pipeline import config as configlib
+    from pipeline.configs import GraspRealConfig
+    from pipeline.engine import run_flow
+
+    config = configlib.to_dict(configlib.resolve(GraspRealConfig, overrides=[
+        f"path={small_set}", "folds=3", "classifiers=[svm,klr]", "orientations=[both]"]))
+    out = run_flow("grasp-real", config, tmp_path / "run", show_progress=False)
+    summary = pd.read_parquet(out / "tables" / "touch_summary.parquet")
+    assert len(summary) == 2 * 2 * 2 and (summary["folds"] == 3).all()  # protocols x classifiers x features
+    results = pd.read_parquet(out / "tables" / "touch_results.parquet")
+    held_out = results[results["protocol"] == "objects"]
+    assert (held_out["n_train"] + held_out["n_test"] == 2 * ROWS).all()
+    known = summary[(summary["protocol"] == "stratified") & (summary["features"] == "electrodes")]
+    assert (known["rate"] > 0.8).all()  # the touch of objects seen in training tells a slip
+    published = pd.read_parquet(out / "tables" / "real_published.parquet")
+    assert "random forest" in set(published["model"]) and "| stratified | both |" in (out / "report.md").read_text()
+
+
+def test_objects_protocol_never_tests_on_an_object_it_trained_on(small_set, tmp_path):
+    from stages.grasp.evaluate_touch import touch_splits
+
+    files, _ = scan_bts3(small_set)
+    import_bts3(tmp_path, {"files": files}, skipped=[])
+    extract_touch(tmp_path, {"episodes": sorted((tmp_path / "episodes").glob("*.mcap"))})
+    grasps = pd.read_parquet(tmp_path / "tables" / "touch_grasps.parquet")
+    objects = grasps["object"].to_numpy()
+    tested = []
+    for train, test in touch_splits(grasps, "objects", 3, seed=0):
+        assert not set(objects[train]) & set(objects[test])
+        tested += list(test)
+    assert sorted(tested) == list(range(len(grasps)))  # each grasp tested once
+    stratified = [test for _, test in touch_splits(grasps, "stratified", 3, seed=0)]
+    assert sorted(np.concatenate(stratified)) == list(range(len(grasps)))
