@@ -27,10 +27,12 @@ from stages.grasp.touch_features import TOUCH_FEATURES
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorldParams
 from stages.push.camera import CameraParams
-from stages.push.mit_push import TIP_RADIUS, scan_mit_push
+from stages.push.evaluate import PREDICTORS
+from stages.push.mit_push import TIP_RADIUS, parse_name, scan_mit_push
 from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
 from stages.push.plans import FAMILIES, POLYFLAP_FAMILIES
+from stages.push.simulate import SAMPLE_HZ
 from stages.push.world import WorldParams
 from stages.track.particle_filter import FilterParams
 
@@ -602,3 +604,42 @@ class GraspRealConfig(ImportBts3Config):
         if self.folds < 2:
             raise InputError("must be at least 2", source="config", field="folds")
         super().validate()
+
+
+@dataclass(frozen=True)
+class PushRealConfig(ImportMitPushConfig):
+    """`push-real`: the forward models on the MIT pushes, resampled to `rate_hz`: `folds`-fold
+    cross-validation over the pushes of `train_shapes`, and trained on all of them, tested on the
+    pushes of `test_shapes` (shapes the training never saw)."""
+
+    train_shapes: tuple[str, ...] = ("rect1", "ellip1", "ellip3")
+    test_shapes: tuple[str, ...] = ("butter",)
+    predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "physics", "static",
+                                   "constant_velocity")
+    folds: int = 10
+    n_points: int = 200
+    rate_hz: float = SAMPLE_HZ
+    seed: int = 0
+
+    def validate(self) -> None:
+        """Known predictors, shapes the files have, no shape both trained and tested on."""
+        unknown = [name for name in self.predictors if name not in PREDICTORS]
+        if not self.predictors or unknown:
+            raise InputError(f"needs some of {', '.join(PREDICTORS)}" + (f", not '{unknown[0]}'" if unknown else ""),
+                             source="config", field="predictors")
+        for key in ("folds", "n_points"):
+            if getattr(self, key) < 2:
+                raise InputError("must be at least 2", source="config", field=key)
+        if not self.rate_hz > 0:
+            raise InputError("must be positive", source="config", field="rate_hz")
+        super().validate()
+        shapes = {parse_name(path)["shape"] for path in scan_mit_push(self.folder(), self.skip_bad).pushes}
+        for key in ("train_shapes", "test_shapes"):
+            missing = [shape for shape in getattr(self, key) if shape not in shapes]
+            if not getattr(self, key) or missing:
+                raise InputError(f"needs shapes the files have ({', '.join(sorted(shapes))})"
+                                 + (f", not '{missing[0]}'" if missing else ""), source="config", field=key)
+        both = set(self.train_shapes) & set(self.test_shapes)
+        if both:
+            raise InputError(f"'{sorted(both)[0]}' is also a training shape: test shapes must be new",
+                             source="config", field="test_shapes")

@@ -578,3 +578,39 @@ REAL_PUBLISHED = table(
         field("source", pa.string(), "", "where it was published"),
     ],
 )
+
+ONE_STEP_CHANGES = table(
+    "one_step_changes",
+    "One row per test step of a predictor: the object's planar change over the step, true and predicted from "
+    "the true pose at its start, in the object's frame then (stages.push.one_step).",
+    [
+        field("experiment", pa.string(), "", "experiment name"),
+        field("train_trials", pa.int32(), "1", "trials of the training data set"),
+        field("predictor", pa.string(), "", "predictor name"),
+        field("fold", pa.int32(), "", "cross-validation fold"),
+        field("trial", pa.int32(), "", "test trial id"),
+        field("step", pa.int32(), "", "the step's start, from 0"),
+        field("true_dx", pa.float64(), "m", "true change along the object's x"),
+        field("true_dy", pa.float64(), "m", "true change along the object's y"),
+        field("true_dyaw", pa.float64(), "rad", "true change of yaw"),
+        field("pred_dx", pa.float64(), "m", "predicted change along the object's x"),
+        field("pred_dy", pa.float64(), "m", "predicted change along the object's y"),
+        field("pred_dyaw", pa.float64(), "rad", "predicted change of yaw"),
+    ],
+)
+
+ONE_STEP_NMSE = table(
+    "one_step_nmse",
+    "Per experiment, training size and predictor: the normalised mean squared error of the one-step planar "
+    "pose change (Bauza and Rodriguez 2017's metric).",
+    [
+        field("experiment", pa.string(), "", "experiment name"),
+        field("train_trials", pa.int32(), "1", "trials of the training data set"),
+        field("predictor", pa.string(), "", "predictor name"),
+        field("nmse", pa.float64(), "1", "mean of the three components' NMSE (1: no better than the mean change)"),
+        field("nmse_dx", pa.float64(), "1", "MSE of dx over the variance of the true dx"),
+        field("nmse_dy", pa.float64(), "1", "MSE of dy over the variance of the true dy"),
+        field("nmse_dyaw", pa.float64(), "1", "MSE of dyaw over the variance of the true dyaw"),
+        field("steps", pa.int32(), "1", "test steps"),
+    ],
+)

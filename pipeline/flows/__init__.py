@@ -15,7 +15,8 @@ from pathlib import Path
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
                               GraspKlrConfig, GraspPrimitivesConfig, GraspRealConfig, GraspSamplesConfig, GraspSimConfig,
-                              ImportBts3Config, ImportMitPushConfig, PushExperimentConfig, PushSimConfig, TrackConfig, TrackExpConfig)
+                              ImportBts3Config, ImportMitPushConfig, PushExperimentConfig, PushRealConfig, PushSimConfig,
+                              TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -98,6 +99,9 @@ FLOWS = {
         FlowSpec("grasp-real", "the papers' one-shot stability classifiers (AdaBoost, SVM, KLR) on the real BTS3 "
                                "grasps: stratified 10-fold and objects held out; palm down, side, both",
                  GraspRealConfig, "pipeline.flows.real:grasp_real"),
+        FlowSpec("push-real", "the forward models (product of experts, single expert, LWPR, physics, references) "
+                              "on the real MIT pushes: 10-fold over the training shapes, and a new shape",
+                 PushRealConfig, "pipeline.flows.real:push_real"),
     )
 }
 

@@ -3,22 +3,40 @@ then gather them in one `evaluate` stage."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.run import RunContext
 from stages.push.evaluate import fit_model, predict_push, summarise_push, training_count
 
 
-def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment: str, predictors: list[str],
-                        train_sizes: list[int] | None, folds: int, n_points: int, seed: int, finger_radius: float,
-                        train_dataset: str, test_dataset: str | None = None, settings: dict | None = None,
-                        rerun_trials: int = 3, blueprint: dict | None = None) -> dict[str, Path]:
+def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment: str, **design) -> dict[str, Path]:
     """predict[PREDICTOR@N] for every predictor and training-set size and model[PREDICTOR] for every
-    predictor, fanned out over the runner's workers; then evaluate. Returns the models' and
-    evaluate's outputs (`models/EXPERIMENT-PREDICTOR.joblib`, the tables and figures).
+    predictor, fanned out over the runner's workers (`predictions`); then evaluate. Returns the
+    models' and evaluate's outputs (`models/EXPERIMENT-PREDICTOR.joblib`, the tables and figures)."""
+    parts = predictions(ctx, tables, experiment=experiment, **design)
+    return {**parts.models, **gather_predictions(ctx, [parts], experiment)}
 
-    `train_sizes` None means every training trial; the Rerun recording shows the largest size.
-    """
+
+@dataclass
+class Predictions:
+    """The outputs of one experiment's predict and model stages."""
+
+    models: dict[str, Path]
+    errors: list[Path]
+    curves: list[Path]
+    one_step: list[Path]
+
+
+def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, predictors: list[str],
+                train_sizes: list[int] | None, folds: int, n_points: int, seed: int, finger_radius: float,
+                train_dataset: str, test_dataset: str | None = None, settings: dict | None = None,
+                rerun_trials: int = 3, blueprint: dict | None = None, tag: str = "",
+                one_step: bool = False) -> Predictions:
+    """predict[TAG PREDICTOR@N] for every predictor and training-set size and model[TAG PREDICTOR] for
+    every predictor. `train_sizes` None means every training trial; the Rerun recording shows the
+    largest size. A `tag` keeps the stages and parts of two experiments of one flow apart; with
+    `one_step`, the predict stages also measure the one-step planar change."""
     inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
     available = training_count(tables["tables/trials.parquet"], train_dataset)
     sizes = sorted({min(size, available) for size in (train_sizes or [available])}, reverse=True)
@@ -30,18 +48,29 @@ def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment:
                 "train_dataset": train_dataset, "settings": chosen}
 
     design = {"test_dataset": test_dataset} if test_dataset is not None else {"folds": folds}
+    design |= {"tag": tag} if tag else {}
+    design |= {"one_step": True} if one_step else {}
     # The largest (slowest) parts first, so that the workers finish together.
     parts = [(name, size) for size in sizes for name in predictors]
-    predicted = [ctx.submit(f"predict[{name}@{size}]", predict_push,
+    predicted = [ctx.submit(f"predict[{tag}{name}@{size}]", predict_push,
                             {**own(name), **design, "train_trials": size, "n_points": n_points, "seed": seed,
                              "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint},
                             inputs) for name, size in parts]
-    models = [ctx.submit(f"model[{name}]", fit_model, {**own(name), "train_trials": sizes[0]}, inputs)
+    models = [ctx.submit(f"model[{tag}{name}]", fit_model, {**own(name), "train_trials": sizes[0]}, inputs)
               for name in predictors]
     outputs = ctx.wait(predicted, label="predict")
     fitted = {rel: path for output in ctx.wait(models, label="model") for rel, path in output.items()}
-    errors = [path for output in outputs for rel, path in output.items() if rel.startswith("parts/errors-")]
-    curves = [path for (name, size), output in zip(parts, outputs) if size == sizes[0]
-              for rel, path in output.items() if rel.startswith("parts/curves-")]
-    return {**fitted, **ctx.run("evaluate", summarise_push, {"experiment": experiment},
-                                {"errors": errors, "curves": curves})}
+    return Predictions(
+        models=fitted,
+        errors=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/errors-")],
+        curves=[path for (name, size), output in zip(parts, outputs) if size == sizes[0]
+                for rel, path in output.items() if rel.startswith("parts/curves-")],
+        one_step=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/onestep-")])
+
+
+def gather_predictions(ctx: RunContext, experiments: list[Predictions], title: str) -> dict[str, Path]:
+    """The `evaluate` stage over the parts of one or more experiments; returns its outputs."""
+    inputs = {"errors": [p for parts in experiments for p in parts.errors],
+              "curves": [p for parts in experiments for p in parts.curves]}
+    one_step = [p for parts in experiments for p in parts.one_step]
+    return ctx.run("evaluate", summarise_push, {"experiment": title}, inputs | ({"one_step": one_step} if one_step else {}))

@@ -17,14 +17,19 @@ from stages.push.mit_push import scan_mit_push
 
 def import_mit_push_flow(ctx: RunContext, config: ImportMitPushConfig) -> None:
     """import-mit-push (one recording per data set folder) → extract → report."""
+    mit_push_tables(ctx, config)
+
+
+def mit_push_tables(ctx: RunContext, config: ImportMitPushConfig) -> dict[str, Path]:
+    """import-mit-push → extract; returns the extraction's outputs (the tables)."""
     files = scan_mit_push(config.folder(), config.skip_bad)
     pushes = ctx.digest_files(files.pushes)
     recordings = ctx.run("import-mit-push", import_mit_push,
                          {"datasets": [path.parent.name for path in pushes], "skipped": sorted(files.skipped),
                           "tip_radius": config.tip_radius},
                          {"pushes": pushes, "meshes": ctx.digest_files(files.meshes)})
-    ctx.run("extract", extract_push, {"blueprint": FLOW_BLUEPRINTS["push-sim"], "camera_trials": 0},
-            {"episodes": sorted(path for path in recordings.values() if path.suffix == ".mcap")})
+    return ctx.run("extract", extract_push, {"blueprint": FLOW_BLUEPRINTS["push-sim"], "camera_trials": 0},
+                   {"episodes": sorted(path for path in recordings.values() if path.suffix == ".mcap")})
 
 
 def import_bts3_flow(ctx: RunContext, config: ImportBts3Config) -> None:

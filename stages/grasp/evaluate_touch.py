@@ -95,8 +95,7 @@ def touch_splits(grasps: pd.DataFrame, protocol: str, folds: int, seed: int):
 
 def summarise_touch(out_dir: Path, inputs: dict) -> dict:
     """`tables/touch_results.parquet` (every fold) and `tables/touch_summary.parquet` (mean and
-    standard deviation over the folds), and `tables/real_published.parquet`: the published figures
-    on the same data (`inputs["published"]`, the reference CSV), to read beside them."""
+    standard deviation over the folds)."""
     results = pd.concat([read_table(p, "touch_results") for p in inputs["results"]], ignore_index=True)
     keys = ["protocol", "orientation", "classifier", "features"]
     summary = (results.groupby(keys, sort=False)["rate"].agg(folds="size", rate="mean", rate_sd="std")
@@ -105,10 +104,7 @@ def summarise_touch(out_dir: Path, inputs: dict) -> dict:
     summary = summary.sort_values(["protocol", "orientation", "features", "rate"],
                                   key=lambda c: c.map(order) if c.name in ("protocol", "orientation") else c,
                                   ascending=[True, True, True, False], ignore_index=True)
-    published = pd.read_csv(inputs["published"][0])
-    published = published[published["dataset"] == "bts3"].drop(columns="dataset").reset_index(drop=True)
     write_table(results, out_dir / "tables" / "touch_results.parquet", "touch_results")
     write_table(summary, out_dir / "tables" / "touch_summary.parquet", "touch_summary")
-    write_table(published, out_dir / "tables" / "real_published.parquet", "real_published")
     best = summary[(summary["protocol"] == "stratified") & (summary["orientation"] == "both")]
     return {"best stratified, both": float(best["rate"].max()) if len(best) else float("nan")}

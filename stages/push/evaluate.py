@@ -34,6 +34,7 @@ from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.experts import ExpertPredictor  # noqa: E402
 from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor  # noqa: E402
+from stages.push.one_step import COMPONENTS, nmse, one_step_changes  # noqa: E402
 from stages.push.physics import PhysicsPredictor  # noqa: E402
 from stages.push.predictor import PushPredictor  # noqa: E402
 from stages.push.regression import RegressionPredictor  # noqa: E402
@@ -74,12 +75,16 @@ def make_predictor(name: str, finger_radius: float, settings: dict | None = None
 def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
                  n_points: int, seed: int, finger_radius: float, folds: int = 10,
                  train_dataset: str = DEFAULT_DATASET, test_dataset: str | None = None,
-                 settings: dict | None = None, rerun_trials: int = 0, blueprint: dict | None = None) -> dict:
+                 settings: dict | None = None, rerun_trials: int = 0, blueprint: dict | None = None,
+                 tag: str = "", one_step: bool = False) -> dict:
     """Stage `predict[PREDICTOR@N]`: one predictor at one training-set size, over every fold.
 
     Writes `parts/errors-PREDICTOR@N.parquet` (a `prediction_errors` row per test push),
-    `parts/curves-PREDICTOR@N.npy` (E_t per test push and step) and, if `rerun_trials`,
-    `rerun/evaluate-PREDICTOR.rrd` (the first test pushes of fold 0).
+    `parts/curves-PREDICTOR@N.npy` (E_t per test push and step), if `rerun_trials`,
+    `rerun/evaluate-PREDICTOR.rrd` (the first test pushes of fold 0), and if `one_step`,
+    `parts/onestep-PREDICTOR@N.parquet` (every test step's one-step planar change, true and
+    predicted: `stages.push.one_step`). A `tag` prefixes these names, so that a flow with two
+    experiments keeps both.
 
     Args:
         inputs: the `push_steps` and `trials` tables.
@@ -93,9 +98,9 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
     train_all, test_all = _datasets(inputs, train_dataset, test_dataset)
     train_all = train_all[:train_trials]
     size = len(train_all)
-    rows, curves = [], []
-    name = f"{predictor}@{size}"
-    recording = Recording(out_dir / "rerun" / f"evaluate-{predictor}.rrd", "dexter", f"evaluate-{experiment}",
+    rows, curves, steps = [], [], []
+    name = f"{tag}{predictor}@{size}"
+    recording = Recording(out_dir / "rerun" / f"evaluate-{tag}{predictor}.rrd", "dexter", f"evaluate-{experiment}",
                           blueprint=blueprint) if rerun_trials else nullcontext()
     with recording as rec:
         for fold, train, test in _splits(train_all, test_all, folds, seed):
@@ -110,10 +115,19 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
                 rows.append({"experiment": experiment, "train_trials": size, "predictor": predictor, "fold": fold,
                              "trial": trial.trial, **metrics.trajectory_errors(predicted, truth, cloud),
                              **count_violations(trial.model, predicted, trial.finger, finger_radius)})
+                if one_step:
+                    true, guess = one_step_changes(model, trial)
+                    steps.append(pd.DataFrame({"experiment": experiment, "train_trials": size, "predictor": predictor,
+                                               "fold": fold, "trial": trial.trial, "step": np.arange(len(true)),
+                                               **{f"true_{c}": true[:, k] for k, c in enumerate(COMPONENTS)},
+                                               **{f"pred_{c}": guess[:, k] for k, c in enumerate(COMPONENTS)}}))
     errors = pd.DataFrame(rows)
     write_table(errors, out_dir / "parts" / f"errors-{name}.parquet", "prediction_errors")
+    if one_step:
+        write_table(pd.concat(steps, ignore_index=True), out_dir / "parts" / f"onestep-{name}.parquet",
+                    "one_step_changes")
     with AtomicFile(out_dir / "parts" / f"curves-{name}.npy") as out:
-        np.save(out.file, np.stack(curves))
+        np.save(out.file, _padded(curves))
     return {"test_pushes": len(errors), "E_av_norm": round(float(errors["E_av_norm"].mean()), 4),
             "violations": int(errors["violations"].sum())}
 
@@ -137,10 +151,14 @@ def summarise_push(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
 
     Args:
         inputs: `errors`, every `parts/errors-*.parquet`; `curves`, the `parts/curves-*.npy` of the
-            largest training-set size, one per predictor, for `figures/errors.png`.
+            largest training-set size, one per predictor, for `figures/errors.png`; and, if any,
+            `one_step`, the `parts/onestep-*.parquet`, gathered into `one_step_nmse`.
     """
     errors = pd.concat([read_table(path, "prediction_errors") for path in inputs["errors"]], ignore_index=True)
     summary = summarise(errors)
+    if inputs.get("one_step"):
+        changes = pd.concat([read_table(path, "one_step_changes") for path in inputs["one_step"]], ignore_index=True)
+        write_table(one_step_table(changes), out_dir / "tables" / "one_step_nmse.parquet", "one_step_nmse")
     write_table(errors, out_dir / "tables" / "prediction_errors.parquet", "prediction_errors")
     write_table(fold_results(errors), out_dir / "tables" / "push_results.parquet", "push_results")
     write_table(summary, out_dir / "tables" / "push_summary.parquet", "push_summary")
@@ -151,6 +169,13 @@ def summarise_push(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
     return {"rows": len(errors),
             **{f"E_av_norm[{r.predictor}@{r.train_trials}]": round(float(r.E_av_norm), 4)
                for r in summary.itertuples()}}
+
+
+def one_step_table(changes: pd.DataFrame) -> pd.DataFrame:
+    """Per experiment, training size and predictor: the one-step NMSE over every test step."""
+    return pd.DataFrame([{"experiment": experiment, "train_trials": size, "predictor": predictor, **nmse(group)}
+                         for (experiment, size, predictor), group in
+                         changes.groupby(["experiment", "train_trials", "predictor"], sort=False)])
 
 
 def training_count(trials_path: Path, dataset: str) -> int:
@@ -223,15 +248,25 @@ def _log_prediction(rec: Recording, trial: PushTrial, predictor: str, predicted:
     rec.pose_series(f"{root}/{predictor}", steps, times, *se3.to_pos_quat(predicted))
 
 
+def _padded(curves: list[np.ndarray]) -> np.ndarray:
+    """(pushes, longest) E_t of pushes of unequal length (real ones), NaN past each push's end."""
+    stacked = np.full((len(curves), max(len(c) for c in curves)), np.nan)
+    for row, curve in zip(stacked, curves):
+        row[:len(curve)] = curve
+    return stacked
+
+
 def plot_error_curves(curves: dict[str, np.ndarray], path: Path, title: str) -> None:
-    """Mean E_t over held-out pushes against time, one line per predictor, interquartile band."""
+    """Mean E_t over held-out pushes against time, one line per predictor (or tagged experiment and
+    predictor, `cv-static`), interquartile band; over the pushes still going where lengths differ."""
     figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     for name, series in curves.items():
-        stacked = np.stack(series) * 1000.0
+        stacked = np.asarray(series, dtype=float) * 1000.0
         time = np.arange(stacked.shape[1]) / SAMPLE_HZ
-        axis.plot(time, stacked.mean(axis=0), label=f"{name} (n={len(series)})", color=COLORS.get(name))
-        axis.fill_between(time, np.percentile(stacked, 25, axis=0), np.percentile(stacked, 75, axis=0), alpha=0.2,
-                          color=COLORS.get(name))
+        color = COLORS.get(name.rsplit("-", 1)[-1])
+        axis.plot(time, np.nanmean(stacked, axis=0), label=f"{name} (n={len(series)})", color=color)
+        axis.fill_between(time, np.nanpercentile(stacked, 25, axis=0), np.nanpercentile(stacked, 75, axis=0),
+                          alpha=0.2, color=color)
     axis.set_xlabel("time into push [s]")
     axis.set_ylabel("mean point error $E_t$ [mm]")
     _finish(figure, axis, title, path)

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from stages.common import se3
+from stages.common.triangles import closest_on_mesh
 from stages.push.objects import ObjectModel, Part
 
 GRAVITY = np.array([0.0, 0.0, -1.0])
@@ -109,9 +110,8 @@ def _closest_on_part(part: Part, p: np.ndarray) -> tuple[np.ndarray, np.ndarray,
         cap = inside & ~side
         surface[side, :2] = direction[side] * radius
         surface[cap, 2] = np.sign(p[cap, 2]) * half_height
-    else:  # a mesh: its nearest vertex stands for its surface
-        nearest = np.argmin(((p[:, None, :] - part.vertices[None]) ** 2).sum(axis=2), axis=1)
-        surface = part.vertices[nearest]
+    else:  # a mesh: the nearest point of its triangles (unsigned: the inside of a mesh is not told)
+        surface = closest_on_mesh(p, part.vertices, part.faces)
         inside = np.zeros(len(p), dtype=bool)
     offset = p - surface
     distance = np.linalg.norm(offset, axis=1)

@@ -131,3 +131,22 @@ def test_the_import_flow_writes_recordings_tables_and_a_report(small_set, tmp_pa
     trials = pd.read_parquet(out / "tables" / "trials.parquet")
     assert len(trials) == 3 and trials["moved"].all()
     assert (out / "rerun" / "extract.rrd").is_file() and "| trials | 3 |" in (out / "report.md").read_text()
+
+
+def test_push_real_runs_both_experiments_with_the_one_step_metric(small_set, tmp_path):
+    from pipeline import config as configlib
+    from pipeline.configs import PushRealConfig
+    from pipeline.engine import run_flow
+
+    config = configlib.to_dict(configlib.resolve(PushRealConfig, overrides=[
+        f"path={small_set}", "train_shapes=[rect1,ellip3]", "predictors=[static,single_expert]", "folds=2",
+        "n_points=30"]))
+    out = run_flow("push-real", config, tmp_path / "run", show_progress=False)
+    summary = pd.read_parquet(out / "tables" / "push_summary.parquet").set_index(["experiment", "predictor"])
+    assert summary.loc[("real-cv", "static"), "n_test"] == 2 and summary.loc[("real-new-shape", "static"), "n_test"] == 1
+    assert summary.loc[("real-cv", "static"), "E_av_norm"] == pytest.approx(1.0)  # no motion: the whole range off
+    steps = pd.read_parquet(out / "tables" / "resampled" / "push_steps.parquet")
+    assert np.allclose(np.diff(steps.loc[steps["trial"] == 0, "time"]), 1 / 15)  # the models' step rate
+    nmse = pd.read_parquet(out / "tables" / "one_step_nmse.parquet").set_index(["experiment", "predictor"])
+    assert nmse.loc[("real-cv", "static"), "nmse"] > 1.0  # predicting no change is worse than the mean change
+    assert set(pd.read_parquet(out / "tables" / "real_published.parquet")["model"]) >= {"analytical model"}
