@@ -86,8 +86,9 @@ class PushSimConfig(PushRecordingConfig):
 @dataclass(frozen=True)
 class DemoConfig(PushRecordingConfig):
     """The demo: a few pushes of a box, learned and reference predictors, cross-validated; a few
-    grasps of a cylinder, classified; and the closed-loop planner on a held-out object, calibrated
-    on those grasps."""
+    grasps of a cylinder, classified; the closed-loop planner on a held-out object, calibrated on
+    those grasps; and, where the shared data sets are beside the project, real grasps judged by
+    the SVM (`real`, a small `grasp-real`)."""
 
     folds: int = 2
     n_points: int = 200
@@ -104,6 +105,9 @@ class DemoConfig(PushRecordingConfig):
     closed_loop: GraspClosedLoopConfig = field(default_factory=lambda: GraspClosedLoopConfig(
         calibration_objects=("cylinder",), objects=("box",), policies=("open_loop", "assess_oneshot"),
         max_hypotheses=6, trials=4, max_attempts=3, repeated_grasps=0))
+    real_grasps: bool = True  # also judge the real BTS3 grasps, when the shared data sets are beside the project
+    real: GraspRealConfig = field(default_factory=lambda: GraspRealConfig(
+        orientations=("both",), classifiers=("svm",), features=("electrodes",), folds=3))
 
     def validate(self) -> None:
         super().validate()
@@ -117,6 +121,8 @@ class DemoConfig(PushRecordingConfig):
                 raise InputError(f"the demo calibrates on its grasps' objects {list(self.grasp.objects)}: name "
                                  "those", source="config", field="closed_loop.calibration_objects")
             self.closed_loop.validate()
+        if self.real_grasps and self.real.folder().is_dir():
+            self.real.validate()
         if not 2 <= self.folds <= self.trials:
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
         if self.track_pushes < 0:

@@ -9,6 +9,7 @@ from pipeline.flows.evaluation import evaluate_predictors
 from pipeline.flows.grasp_closed_loop import operate_held_out, plan_held_out
 from pipeline.flows.grasp_experiments import classify_grasps
 from pipeline.flows.grasping import grasp_sim
+from pipeline.flows.real import grasp_real
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.flows.tracking import track_and_summarise
 from pipeline.run import RunContext
@@ -23,7 +24,8 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     experts, LWPR, physics, references) → track the camera push with and without the learned
     model → a few balanced grasps of a cylinder, recorded, extracted and classified by stability
     (cross-validated AdaBoost and KLR) → grasps planned on a held-out box, executed open loop and
-    in operation mode with AdaBoost calibrated on the cylinder's grasps → report."""
+    in operation mode with AdaBoost calibrated on the cylinder's grasps → the real BTS3 grasps,
+    imported and judged by the SVM (when the shared data sets are there) → report."""
     blueprint = FLOW_BLUEPRINTS["demo"]
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
@@ -51,4 +53,6 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
         classify_grasps(ctx, grasps, config.grasp, "Grasp stability of the demo's grasps")
         if closed_loop:
             operate_held_out(ctx, config.closed_loop, grasps, held_out)
+    if config.real_grasps and config.real.folder().is_dir():  # the shared data sets are optional
+        grasp_real(ctx, config.real)
 

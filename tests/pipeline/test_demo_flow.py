@@ -12,7 +12,7 @@ from pipeline import config as configlib
 from pipeline.configs import DemoConfig
 from pipeline.engine import run_flow
 from pipeline.flows.demo import TRACK_ID
-from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS
+from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS, TOUCH_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
 SMALL = ["trials=4", "batch_size=2", "n_points=50", "closed_loop.max_hypotheses=3", "closed_loop.trials=2",
@@ -20,6 +20,10 @@ SMALL = ["trials=4", "batch_size=2", "n_points=50", "closed_loop.max_hypotheses=
 GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps", "evaluate-grasps[known/adaboost/tactile+joints]",
                 "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary", "label-ceiling", "simulate-planned[box]",
                 "calibrate[adaboost/tactile+joints]", "closed-loop[box]", "closed-loop-summary"}
+REAL = DemoConfig().real.folder().is_dir()  # the shared data sets beside the project
+if REAL:
+    GRASP_STAGES |= {"import-bts3", "extract-touch", "evaluate-touch[stratified/both/svm/electrodes]",
+                     "evaluate-touch[objects/both/svm/electrodes]", "touch-summary", "published"}
 PREDICTORS = DemoConfig().predictors
 
 
@@ -74,6 +78,9 @@ def test_run_folder_has_every_part(first_run):
     closed = pd.read_parquet(first_run / "tables" / "closed_loop_results.parquet")
     assert sorted(closed["policy"]) == ["assess_oneshot"] * 2 + ["open_loop"] * 2 and closed["attempts"].le(2).all()
     assert "| box | open_loop |" in report
+    if REAL:
+        real = pd.read_parquet(first_run / "tables" / "touch_summary.parquet").set_index("protocol")
+        assert real.loc["stratified", "rate"] > 0.8 and "| stratified | both | svm |" in report
 
 
 def test_second_run_is_all_cache_hits_and_cheap(first_run, tmp_path):
@@ -136,7 +143,8 @@ def test_every_mcap_passes_rerun_check_and_the_plain_reader(first_run):
     rerun = str(rerun_executable())
     subprocess.run([rerun, "analytics", "disable"], capture_output=True)
     for path in sorted((first_run / "episodes").glob("*.mcap")):
-        required = GRASP_TOPICS if path.name.startswith(("grasps-", "planned-")) else PUSH_REQUIRED_TOPICS
+        required = (GRASP_TOPICS if path.name.startswith(("grasps-", "planned-")) else
+                    TOUCH_TOPICS if path.name.startswith("touch-") else PUSH_REQUIRED_TOPICS)
         check = subprocess.run([rerun, "mcap", "check", str(path)], capture_output=True, text=True)
         assert check.returncode == 0, check.stdout + check.stderr
         with open(path, "rb") as handle:
