@@ -234,8 +234,8 @@ def bench_grasp_plan(objects: tuple[str, ...] = ("cylinder", "box", "pitcher", "
     from stages.grasp.execution import analytic_grasp, draw_truth, executed_grasp
     from stages.grasp.objects import grasp_object
     from stages.grasp.planner import object_boxes, plan_hypotheses
-    from stages.grasp.world import GraspWorld, GraspWorldParams
     from stages.grasp.tactile import TactileParams
+    from stages.grasp.world import GraspWorld, GraspWorldParams
 
     rows = []
     for name in objects:

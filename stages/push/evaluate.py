@@ -43,6 +43,7 @@ from stages.push.trials import PushTrial, load_trials  # noqa: E402
 from stages.push.violations import count_violations  # noqa: E402
 
 ERRORS = ["E_av", "E_av_norm", "E_f", "E_f_norm"]
+MIN_PUSHES = 3  # an error curve shows the mean of at least this many pushes
 VIOLATIONS = ["violations", "finger_violations", "ground_violations"]
 COLORS = {"static": (0.6, 0.6, 0.6), "constant_velocity": (0.9, 0.5, 0.1), "physics": (0.2, 0.4, 1.0),
           "regression": (0.9, 0.2, 0.8), "single_expert": (1.0, 0.9, 0.1), "multi_expert": (0.1, 0.9, 0.2)}
@@ -257,19 +258,27 @@ def _padded(curves: list[np.ndarray]) -> np.ndarray:
 
 
 def plot_error_curves(curves: dict[str, np.ndarray], path: Path, title: str) -> None:
-    """Mean E_t over held-out pushes against time, one line per predictor (or tagged experiment and
-    predictor, `cv-static`), interquartile band; over the pushes still going where lengths differ."""
-    figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    """Mean E_t over held-out pushes against time, one line per predictor, interquartile band; one
+    panel per experiment where a flow tags two (`cv-static`, `shape-static`). Pushes of unequal
+    length are averaged over those still going, and a line stops where fewer than `MIN_PUSHES`
+    (or a tenth of them) are."""
+    panels: dict[str, dict[str, np.ndarray]] = {}
     for name, series in curves.items():
-        stacked = np.asarray(series, dtype=float) * 1000.0
-        time = np.arange(stacked.shape[1]) / SAMPLE_HZ
-        color = COLORS.get(name.rsplit("-", 1)[-1])
-        axis.plot(time, np.nanmean(stacked, axis=0), label=f"{name} (n={len(series)})", color=color)
-        axis.fill_between(time, np.nanpercentile(stacked, 25, axis=0), np.nanpercentile(stacked, 75, axis=0),
-                          alpha=0.2, color=color)
-    axis.set_xlabel("time into push [s]")
-    axis.set_ylabel("mean point error $E_t$ [mm]")
-    _finish(figure, axis, title, path)
+        tag, _, predictor = name.rpartition("-")
+        panels.setdefault(tag, {})[predictor] = np.asarray(series, dtype=float) * 1000.0
+    figure, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.0), dpi=120, squeeze=False)
+    for axis, (tag, series) in zip(axes[0], sorted(panels.items())):
+        for predictor, stacked in series.items():
+            going = (~np.isnan(stacked)).sum(axis=0) >= max(MIN_PUSHES, len(stacked) // 10)
+            stacked = stacked[:, going]
+            time = np.arange(stacked.shape[1]) / SAMPLE_HZ
+            axis.plot(time, np.nanmean(stacked, axis=0), label=f"{predictor} (n={len(stacked)})",
+                      color=COLORS.get(predictor))
+            axis.fill_between(time, np.nanpercentile(stacked, 25, axis=0), np.nanpercentile(stacked, 75, axis=0),
+                              alpha=0.2, color=COLORS.get(predictor))
+        axis.set_xlabel("time into push [s]")
+        axis.set_ylabel("mean point error $E_t$ [mm]")
+        _finish(figure, axis, f"{title} ({tag})" if tag else title, path if axis is axes[0][-1] else None)
 
 
 def plot_learning_curves(summary: pd.DataFrame, path: Path, title: str) -> None:
@@ -288,8 +297,10 @@ def plot_learning_curves(summary: pd.DataFrame, path: Path, title: str) -> None:
     _finish(figure, axis, title, path)
 
 
-def _finish(figure, axis, title: str, path: Path) -> None:
+def _finish(figure, axis, title: str, path: Path | None) -> None:
+    """Title, grid and legend; saved to `path` when it is given (the figure's last panel)."""
     axis.set_title(title)
     axis.grid(alpha=0.3)
     axis.legend()
-    save_figure(figure, path)
+    if path is not None:
+        save_figure(figure, path)
