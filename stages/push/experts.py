@@ -107,16 +107,24 @@ class ExpertPredictor(PushPredictor):
         self.finger_radius = finger_radius
         self.random_state = random_state
 
-    def fit(self, trials: list[PushTrial]) -> "ExpertPredictor":
-        """Learn each expert's conditional density from the observed steps of the trials."""
+    def fit(self, trials: list[PushTrial], transfer_trials: list[PushTrial] = ()) -> "ExpertPredictor":
+        """Learn each expert's conditional density from the observed steps of the trials.
+
+        Args:
+            transfer_trials: pushes of other objects whose steps also train the local and shape
+                experts, not the global one. Those experts encode contacts and the ground rather
+                than one object's motion, so they carry over to a new object (`stages.push.modules`).
+        """
         unknown = set(self.experts) - {"global", "local", "shape"}
         if unknown or "global" not in self.experts:
             raise ValueError(f"experts must include 'global' and be among global, local, shape; got {self.experts}")
         samples = [training_samples(trial, self.finger_radius) for trial in trials]
+        transferred = [training_samples(trial, self.finger_radius) for trial in transfer_trials]
         self.experts_ = {}
         for name in self.experts:
-            X = np.concatenate([s[name][0] for s in samples])
-            Y = np.concatenate([s[name][1] for s in samples])
+            learned_from = samples if name == "global" else samples + transferred
+            X = np.concatenate([s[name][0] for s in learned_from])
+            Y = np.concatenate([s[name][1] for s in learned_from])
             self.experts_[name] = ConditionalKDE(
                 x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=MOTION_BANDWIDTH,
                 n_neighbours=self.n_neighbours, prior_distance=self.prior_distance).fit(X, Y)

@@ -1,0 +1,203 @@
+"""Context identification: which module of the library explains the observed pushes best.
+
+The mixture of experts for context identification of the work plan: while a push goes on, each
+module predicts the object's motion and the posterior over modules follows how well each did,
+in the manner of MOSAIC's responsibilities. The evidence is the predictive likelihood of the
+observed motion over windows of `WINDOW_STEPS` steps: from the observed pose at the start of a
+window, a module predicts open loop along the observed finger path to the window's end, and the
+observed end pose is judged under that module's heavy-tailed density of the residual (each
+module has its own, as precise as the module proved on held-out pushes of its context, so a
+precise module is not judged by an imprecise one's tolerance). Windows rather than
+single steps, because one 15 Hz step moves the object by about as much as the tracker's noise
+(`stages.push.noise`), so single steps carry little and correlated evidence, while over a window
+the motion grows and the noise does not. The residual densities, the posterior's temperature
+and the novelty thresholds are fitted on held-out pushes of the known objects (`Calibration`),
+not set by hand.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from scipy.special import logsumexp
+from scipy.stats import norm
+from scipy.stats import t as student_t
+
+from stages.push.experts import CONTACT_GAP
+from stages.push import frames
+from stages.push.predictor import PushPredictor
+from stages.push.trials import PushTrial
+
+WINDOW_STEPS = 15  # one second at 15 Hz
+DEGREES_OF_FREEDOM = 4  # of the Student-t residual density: model errors are heavy-tailed
+TEMPERATURES = tuple(np.geomspace(0.02, 1.0, 21))
+POOLED = "*"  # the calibration's entry for modules it has no held-out pushes of (created ones)
+RESIDUALS = ("dx", "dy", "dz", "rx", "ry", "rz")  # m and rotation vector, rad
+
+
+def window_starts(trial: PushTrial) -> np.ndarray:
+    """First steps of the windows a push is judged over (the last, partial window dropped)."""
+    return np.arange(0, len(trial.finger) - WINDOW_STEPS, WINDOW_STEPS)
+
+
+def window_residuals(predictor: PushPredictor, trial: PushTrial) -> np.ndarray:
+    """(W, 6) observed minus predicted end pose of each window: position (m), rotation vector (rad).
+
+    The predictor's random stream restarts for each push, as in `predict_trajectory`, so the
+    residuals of a push do not depend on what was judged before.
+    """
+    T, finger = trial.T_world_object, trial.finger
+    yaw = frames.push_yaw(finger)
+    predictor._rng = np.random.default_rng(getattr(predictor, "random_state", 0))
+    residuals = []
+    for start in window_starts(trial):
+        pose = T[start]
+        for t in range(start, start + WINDOW_STEPS):
+            pose = predictor.predict_step(trial.model, pose, finger[t], finger[t + 1], yaw)
+        observed = T[start + WINDOW_STEPS]
+        rotation = Rotation.from_matrix(observed[:3, :3] @ pose[:3, :3].T).as_rotvec()
+        residuals.append(np.r_[observed[:3, 3] - pose[:3, 3], rotation])
+    return np.asarray(residuals).reshape(-1, len(RESIDUALS))
+
+
+def window_contact(trial: PushTrial, finger_radius: float) -> np.ndarray:
+    """(W,) whether the finger touches the object (observed) anywhere in each window."""
+    T, finger = trial.T_world_object, trial.finger
+    _, gap = frames.contact_frames(trial.model, T[:-1], finger[:-1], finger_radius)
+    return np.array([np.any(gap[s:s + WINDOW_STEPS] <= CONTACT_GAP) for s in window_starts(trial)], dtype=bool)
+
+
+@dataclass(frozen=True)
+class ResidualDensity:
+    """Independent Student-t densities of the six window residuals, one scale each."""
+
+    scales: tuple[float, ...]
+    dof: float = DEGREES_OF_FREEDOM
+
+    @classmethod
+    def fit(cls, residuals: np.ndarray) -> "ResidualDensity":
+        """Scales from residuals of modules on held-out pushes of their own contexts: the median
+        absolute residual, scaled to a standard deviation for Gaussian data (robust to the
+        windows a module gets badly wrong, which the heavy tails are there for)."""
+        residuals = np.asarray(residuals, dtype=float).reshape(-1, len(RESIDUALS))
+        if len(residuals) == 0:
+            raise ValueError("need residuals of at least one window")
+        scales = 1.4826 * np.median(np.abs(residuals), axis=0)
+        return cls(tuple(float(s) for s in np.maximum(scales, 1e-6)))
+
+    def log_likelihood(self, residuals: np.ndarray) -> np.ndarray:
+        """(...,) log density of (..., 6) residuals [nats]."""
+        scales = np.asarray(self.scales)
+        return (student_t.logpdf(np.asarray(residuals) / scales, self.dof) - np.log(scales)).sum(axis=-1)
+
+
+def posterior_path(log_likelihoods: np.ndarray, log_prior: np.ndarray | None = None,
+                   temperature: float = 1.0) -> np.ndarray:
+    """(W + 1, M) posterior over M modules before the first window and after each one.
+
+    Args:
+        log_likelihoods: (M, W) each module's log likelihood of each window.
+        log_prior: (M,) log prior (uniform when None), e.g. the posterior after earlier pushes.
+        temperature: the weight of one window's evidence; below 1 where windows are not
+            independent (`fit_temperature`).
+    """
+    log_likelihoods = np.asarray(log_likelihoods, dtype=float)
+    n_modules = len(log_likelihoods)
+    if log_prior is None:
+        log_prior = np.full(n_modules, -np.log(n_modules))
+    evidence = np.concatenate([np.zeros((n_modules, 1)), np.cumsum(temperature * log_likelihoods, axis=1)], axis=1)
+    log_posterior = log_prior[:, None] + evidence
+    return np.exp(log_posterior - logsumexp(log_posterior, axis=0)).T
+
+
+def fit_temperature(log_likelihoods: list[np.ndarray], truths: list[int],
+                    temperatures=TEMPERATURES) -> tuple[float, np.ndarray]:
+    """The temperature whose end-of-push posteriors give the true module the highest mean log
+    probability on held-out pushes (a calibration, like temperature scaling of a classifier).
+
+    Returns:
+        The chosen temperature and the mean log probability of the truth at each candidate.
+    """
+    scores = np.array([np.mean([np.log(max(posterior_path(L, temperature=beta)[-1][truth], 1e-300))
+                                for L, truth in zip(log_likelihoods, truths)]) for beta in temperatures])
+    return float(temperatures[int(np.argmax(scores))]), scores
+
+
+def steps_to_identify(posterior: np.ndarray, truth: int) -> int | None:
+    """Steps into a push after which the true module stays the most probable (None: it is not at
+    the end); posterior as `posterior_path` gives it, one row per window boundary."""
+    correct = posterior.argmax(axis=1) == truth
+    if not correct[-1]:
+        return None
+    wrong = np.nonzero(~correct)[0]
+    return 0 if len(wrong) == 0 else int(wrong[-1] + 1) * WINDOW_STEPS
+
+
+def visit_thresholds(own_windows: list[np.ndarray], max_pushes: int, rate: float) -> tuple[float, ...]:
+    """Novelty thresholds for visits of 1 … `max_pushes` pushes: the `rate` quantile of the mean
+    log likelihood per window of contact over k pushes of the module's own context.
+
+    The per-push means of held-out pushes are taken as normal, so a visit of k pushes has the
+    same mean and 1/√k their spread; a normal rather than the pushes' own quantile, because a
+    few dozen held-out pushes cannot show a 2 % quantile (it would be their minimum).
+
+    Args:
+        own_windows: per held-out push, the module's log likelihoods of its windows of contact.
+    """
+    means = np.array([np.mean(w) for w in own_windows if len(w)])
+    if len(means) < 2:
+        raise ValueError(f"need at least 2 held-out pushes with windows of contact, got {len(means)}")
+    centre, spread = means.mean(), means.std(ddof=1)
+    return tuple(float(norm.ppf(rate, centre, spread / np.sqrt(k))) for k in range(1, max_pushes + 1))
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What the learner judges evidence with, fitted on held-out pushes of the known objects.
+
+    Attributes:
+        densities: per module name, its window residual density; `POOLED` for any other module.
+        thresholds: per module name, the novelty threshold for visits of 1, 2, … pushes [nats per
+            window]; `POOLED` likewise.
+        temperature: the posterior's weight of one window (`fit_temperature`).
+        rate: the false creation rate the thresholds were chosen for.
+    """
+
+    densities: dict[str, ResidualDensity]
+    thresholds: dict[str, tuple[float, ...]]
+    temperature: float
+    rate: float = 0.02
+
+    def calibrated(self, module: str, residuals: list[np.ndarray], contact: list[np.ndarray]) -> "Calibration":
+        """With a module's own density and thresholds, from its residuals on pushes it had not
+        learned from (a created module's, on the later pushes of the visit that made it)."""
+        density = ResidualDensity.fit(np.concatenate(residuals))
+        windows = [density.log_likelihood(r)[c] for r, c in zip(residuals, contact)]
+        longest = len(self.thresholds[POOLED])
+        return Calibration({**self.densities, module: density},
+                           {**self.thresholds, module: visit_thresholds(windows, longest, self.rate)},
+                           self.temperature, self.rate)
+
+    def density(self, module: str) -> ResidualDensity:
+        return self.densities.get(module, self.densities[POOLED])
+
+    def threshold(self, module: str, pushes: int) -> float:
+        """The novelty threshold of a module for a visit of `pushes` pushes (the longest one
+        calibrated for longer visits)."""
+        thresholds = self.thresholds.get(module, self.thresholds[POOLED])
+        return thresholds[min(max(pushes, 1), len(thresholds)) - 1]
+
+    def to_json(self) -> str:
+        return json.dumps({"temperature": self.temperature, "rate": self.rate,
+                           "densities": {k: {"scales": list(d.scales), "dof": d.dof} for k, d in self.densities.items()},
+                           "thresholds": {k: list(t) for k, t in self.thresholds.items()}}, indent=2)
+
+    @classmethod
+    def from_json(cls, text: str) -> "Calibration":
+        values = json.loads(text)
+        return cls({k: ResidualDensity(tuple(d["scales"]), d["dof"]) for k, d in values["densities"].items()},
+                   {k: tuple(t) for k, t in values["thresholds"].items()}, float(values["temperature"]),
+                   float(values["rate"]))

@@ -1,0 +1,170 @@
+"""The self-extending learner: identify the context of each push, refine it, or add a module.
+
+Objects arrive one visit at a time: the robot is told that a new object has been put in front of
+it, not which. Before each push it predicts with the modules weighted by the visit's posterior;
+after it, the posterior follows the push's evidence (`stages.push.contexts`). When the motion of
+the visit's pushes is unlikely under every module, a module is created for the visit from what
+transfers (`stages.push.modules.transferred_module`) and every later push of the visit refines
+it. "Unlikely under every module" is judged on the module that explains the visit best, the most
+probable one: if even it explains the visit's windows of contact worse than it explains held-out
+pushes of its own context (its mean log likelihood per window below its threshold, chosen on
+those pushes), no module fits. Otherwise the most probable module is refined with the push when it
+is confident enough, so a known context grows rather than being duplicated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from stages.push.contexts import Calibration, posterior_path, window_contact, window_residuals
+from stages.push.modules import Module, transferred_module
+from stages.push.trials import PushTrial
+
+REFINE_CONFIDENCE = 0.9  # a push refines the most probable module only when it is at least this sure
+CREATED_PRIOR = 0.999  # the visit's belief in the module just created for it
+MIN_WEIGHT = 1e-3  # modules less probable than this are left out of a mixture prediction
+MIN_HELD_OUT = 2  # pushes a created module is judged on before it is calibrated on its own
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the learner made of one push.
+
+    Attributes:
+        modules: the module names the posterior is over (the library before the push).
+        posterior: (W + 1, M) the posterior before the push and after each window.
+        identified: the most probable module after the push, or the module created for it.
+        created: whether this push made the learner add a module.
+        refined: the module the push refined, if any.
+        novelty: the most probable module's mean log likelihood per window of contact over the
+            visit so far [nats], NaN before any contact.
+        threshold: the novelty threshold it was held against.
+    """
+
+    modules: tuple[str, ...]
+    posterior: np.ndarray
+    identified: str
+    created: bool
+    refined: str | None
+    novelty: float
+    threshold: float
+
+
+def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
+    """(T, 4, 4) weighted mean of pose trajectories: positions averaged, rotations by their
+    weighted chordal mean (`Rotation.mean`)."""
+    stacked = np.stack(trajectories)
+    weights = np.asarray(weights, dtype=float) / np.sum(weights)
+    blended = stacked[0].copy()
+    blended[:, :3, 3] = np.einsum("m,mtk->tk", weights, stacked[:, :, :3, 3])
+    for t in range(stacked.shape[1]):
+        blended[t, :3, :3] = Rotation.from_matrix(stacked[:, t, :3, :3]).mean(weights).as_matrix()
+    return blended
+
+
+class SelfExtendingLearner:
+    """A module library that identifies, refines and extends itself push by push.
+
+    Args:
+        modules: the library at the start (each a trained module of a known context).
+        calibration: residual densities, novelty thresholds and temperature (`contexts.Calibration`).
+        finger_radius: tip radius, m.
+        params: constructor keyword arguments of the created modules' predictors.
+    """
+
+    def __init__(self, modules: list[Module], calibration: Calibration, finger_radius: float = 0.01,
+                 params: dict | None = None):
+        if not modules:
+            raise ValueError("the learner needs at least one module to start from")
+        self.modules = list(modules)
+        self.calibration = calibration
+        self.finger_radius = finger_radius
+        self.params = params
+        self.created = 0
+        self._held_out: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        self.new_visit()
+
+    def new_visit(self) -> None:
+        """A new object is in front of the robot: the posterior starts uniform again."""
+        self.log_prior = np.full(len(self.modules), -np.log(len(self.modules)))
+        self.visit_trials: list[PushTrial] = []
+        self.visit_windows: list[np.ndarray] = []  # per push, (M, windows of contact) log likelihoods
+        self.visit_module: str | None = None  # the module created in this visit
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.modules)
+
+    def weights(self) -> np.ndarray:
+        """The visit's current posterior over the modules."""
+        return np.exp(self.log_prior)
+
+    def predict(self, trial: PushTrial) -> np.ndarray:
+        """(T, 4, 4) the push predicted open loop by the posterior-weighted modules."""
+        weights = self.weights()
+        used = np.nonzero(weights >= MIN_WEIGHT)[0]
+        trajectories = [self.modules[i].predictor.predict_trajectory(trial.model, trial.T_world_object[0],
+                                                                     trial.finger) for i in used]
+        return trajectories[0] if len(used) == 1 else blend(trajectories, weights[used])
+
+    def log_likelihoods(self, trial: PushTrial) -> tuple[np.ndarray, np.ndarray]:
+        """(M, W) each module's log likelihood of each window of the push, and (M, W, 6) the residuals."""
+        residuals = np.stack([window_residuals(m.predictor, trial) for m in self.modules])
+        return np.stack([self.calibration.density(m.name).log_likelihood(r)
+                         for m, r in zip(self.modules, residuals)]), residuals
+
+    def observe(self, trial: PushTrial) -> Decision:
+        """Take in one observed push: update the posterior, then create a module, refine one, or
+        leave the library as it is."""
+        names = self.names
+        L, residuals = self.log_likelihoods(trial)
+        posterior = posterior_path(L, self.log_prior, self.calibration.temperature)
+        self.log_prior = np.log(np.maximum(posterior[-1], 1e-300))
+        self.visit_trials.append(trial)
+        best = int(np.argmax(posterior[-1]))
+        contact = window_contact(trial, self.finger_radius)
+        novelty = threshold = np.nan
+        if self.visit_module is not None:  # a push the visit's new module has not learned from yet
+            self._held_out.setdefault(self.visit_module, []).append((residuals[names.index(self.visit_module)], contact))
+        else:  # does any module explain this visit well enough?
+            self.visit_windows.append(L[:, contact])
+            windows = np.concatenate([w[best] for w in self.visit_windows])  # same modules all visit long
+            novelty = float(windows.mean()) if len(windows) else np.nan
+            threshold = self.calibration.threshold(names[best], len(self.visit_trials))
+        refined = None
+        created = bool(novelty < threshold)
+        if created:
+            identified = self._create()
+        else:
+            identified = self.visit_module or names[best]
+            if self.visit_module is not None or posterior[-1][best] >= REFINE_CONFIDENCE:
+                refined = identified
+                index = self.names.index(refined)
+                self.modules[index] = self.modules[index].refined(trial)
+        self._calibrate_created()
+        return Decision(names, posterior, identified, created, refined, novelty, threshold)
+
+    def _calibrate_created(self) -> None:
+        """A created module gets its own density and thresholds once it has been judged on
+        `MIN_HELD_OUT` pushes it had not learned from; until then it is judged by the pooled ones.
+        A module of few pushes predicts less precisely than a trained one, and holding it to the
+        trained modules' standard would duplicate its context at the next visit."""
+        held_out = self._held_out.get(self.visit_module, [])
+        if len(held_out) >= MIN_HELD_OUT:
+            self.calibration = self.calibration.calibrated(self.visit_module, [r for r, _ in held_out],
+                                                           [c for _, c in held_out])
+
+    def _create(self) -> str:
+        """Add a module for the visit, learned from its pushes so far; the visit now believes in it."""
+        self.created += 1
+        name = f"new-{self.created}"
+        self.modules.append(transferred_module(name, self.visit_trials, self.modules, self.params))
+        self.visit_module = name
+        rest = (1.0 - CREATED_PRIOR) / max(len(self.modules) - 1, 1)
+        prior = np.full(len(self.modules), rest)
+        prior[-1] = CREATED_PRIOR
+        self.log_prior = np.log(prior)
+        return name

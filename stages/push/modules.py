@@ -1,0 +1,107 @@
+"""The module library of the self-extending learner: one forward model per known context.
+
+Each module is a product-of-experts predictor (#4's `multi_expert`) with the pushes it learned
+from, so that it can be refined by refitting when a new push of its context arrives (a
+conditional KDE learns by keeping its samples). A new module starts from what transfers between
+objects: its local contact and shape experts learn from the pushes of every module the library
+had when it was made, its global expert only from the new object's own pushes, which are the part
+that is one object's motion. The library is kept in a run folder as one joblib file per module
+and an index, written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import joblib
+
+from schemas.errors import InputError
+from stages.common.atomic import AtomicFile
+from stages.push.experts import ExpertPredictor
+from stages.push.trials import PushTrial
+
+INDEX = "library.json"
+
+
+@dataclass
+class Module:
+    """One context's forward model and what it learned from.
+
+    Attributes:
+        name: the context's name: an object's for a trained module, `new-K` for a created one.
+        predictor: the fitted product of experts.
+        trials: the pushes its global expert learned from.
+        transfer: the pushes of other contexts its local and shape experts also learned from
+            (empty for a module trained on a known object).
+        origin: "trained" (the library's start) or "created" (added by the learner).
+    """
+
+    name: str
+    predictor: ExpertPredictor
+    trials: list[PushTrial]
+    transfer: list[PushTrial] = field(default_factory=list)
+    origin: str = "trained"
+
+    def refined(self, trial: PushTrial) -> "Module":
+        """The module refitted with one more push of its context."""
+        trials = [*self.trials, trial]
+        return Module(self.name, fit_predictor(trials, self.transfer, self.predictor.get_params()), trials,
+                      self.transfer, self.origin)
+
+
+def fit_predictor(trials: list[PushTrial], transfer: list[PushTrial] = (), params: dict | None = None
+                  ) -> ExpertPredictor:
+    """A multi-expert predictor fitted on `trials`, its local and shape experts also on `transfer`."""
+    return ExpertPredictor(**(params or {})).fit(trials, transfer_trials=transfer)
+
+
+def train_module(name: str, trials: list[PushTrial], params: dict | None = None) -> Module:
+    """A module of a known context, trained on its pushes alone."""
+    if not trials:
+        raise ValueError(f"module '{name}' needs at least one push to learn from")
+    return Module(name, fit_predictor(trials, (), params), list(trials))
+
+
+def transferred_module(name: str, trials: list[PushTrial], library: list[Module], params: dict | None = None
+                       ) -> Module:
+    """A new context's module: global expert from its own pushes, local and shape experts also
+    from every push of the library's modules (their own, not what they transferred in turn)."""
+    transfer = [trial for module in library for trial in module.trials]
+    return Module(name, fit_predictor(trials, transfer, params), list(trials), transfer, "created")
+
+
+def save_library(modules: list[Module], folder: Path) -> list[Path]:
+    """Each module as `folder/NAME.joblib`, then the index naming them in order."""
+    paths = []
+    for module in modules:
+        path = folder / f"{module.name}.joblib"
+        with AtomicFile(path) as out:
+            joblib.dump(module, out.file)
+        paths.append(path)
+    index = {"modules": [{"name": m.name, "origin": m.origin, "pushes": len(m.trials)} for m in modules]}
+    with AtomicFile(folder / INDEX) as out:
+        out.file.write(json.dumps(index, indent=2).encode())
+    return paths
+
+
+def load_library(folder: Path) -> list[Module]:
+    """The modules a `save_library` folder holds, in their order.
+
+    Raises:
+        InputError: no index, or a module the index names that is missing or not a module.
+    """
+    index_path = Path(folder) / INDEX
+    if not index_path.is_file():
+        raise InputError("no module library here (its index is missing)", source=index_path, field="modules")
+    modules = []
+    for entry in json.loads(index_path.read_text())["modules"]:
+        path = Path(folder) / f"{entry['name']}.joblib"
+        if not path.is_file():
+            raise InputError(f"module '{entry['name']}' is missing", source=path, field="modules")
+        module = joblib.load(path)
+        if not isinstance(module, Module):
+            raise InputError(f"not a module but {type(module).__name__}", source=path, field="modules")
+        modules.append(module)
+    return modules

@@ -1,0 +1,209 @@
+"""The self-extending learner on synthetic contexts: pushes of a box whose motion under the finger
+follows a rule of the context, so what each module should learn is known exactly."""
+
+import json
+
+import numpy as np
+import pytest
+
+from schemas.errors import InputError
+from stages.common import se3
+from stages.push.contexts import (POOLED, WINDOW_STEPS, Calibration, ResidualDensity, fit_temperature,
+                                  posterior_path, steps_to_identify, visit_thresholds, window_contact,
+                                  window_residuals)
+from stages.push.exploration import disagreement, run_session
+from stages.push.learner import SelfExtendingLearner, blend
+from stages.push.modules import load_library, save_library, train_module, transferred_module
+from stages.push.objects import load_object
+from stages.push.trials import PushTrial
+
+BOX = load_object("box")  # half extents 0.1 x 0.06 x 0.05 m
+STEPS = 3 * WINDOW_STEPS + 1
+# Per step while the finger (moving +x at 2 mm per step) touches: the box's motion, world frame.
+CONTEXTS = {
+    "slides": (1.0, 0.0, 0.0),  # moves with the finger
+    "turns": (0.5, 0.0, 0.02),  # half as far, turning 0.02 rad per step
+    "veers": (0.5, 0.8, 0.0),  # slides off sideways
+}
+
+
+def synthetic_push(context: str, trial: int, rng: np.random.Generator) -> PushTrial:
+    """A straight push along x at the box's side; the box's motion follows the context's rule,
+    with the tracker's noise on what is observed."""
+    along, sideways, turn = CONTEXTS[context]
+    offset = rng.uniform(-0.02, 0.02)
+    finger = np.stack([-0.112 + 0.002 * np.arange(STEPS), np.full(STEPS, offset), np.full(STEPS, 0.05)], axis=1)
+    pose = np.zeros(6)
+    pose[5] = 0.05
+    poses = []
+    for t in range(STEPS):
+        poses.append(se3.from_euler6(pose))
+        if t >= 3:  # touching from the fourth step on
+            pose = pose + [0.0, 0.0, turn, 0.002 * along, 0.002 * sideways, 0.0]
+    truth = np.stack(poses)
+    noise = np.zeros((STEPS, 6))
+    noise[:, 3:5] = rng.normal(scale=0.0003, size=(STEPS, 2))
+    observed = truth @ se3.from_euler6(noise)
+    return PushTrial(trial, BOX, observed, finger, truth)
+
+
+@pytest.fixture(scope="module")
+def pushes():
+    rng = np.random.default_rng(0)
+    return {context: [synthetic_push(context, 100 * i + k, rng) for k in range(10)]
+            for i, context in enumerate(CONTEXTS)}
+
+
+@pytest.fixture(scope="module")
+def library(pushes):
+    return [train_module(context, pushes[context][:4]) for context in ("slides", "turns")]
+
+
+@pytest.fixture(scope="module")
+def calibration(library, pushes):
+    """Fitted on held-out pushes 4 to 7 of each known context, as the flow's `calibrate` does."""
+    residuals = {m.name: [window_residuals(m.predictor, t) for t in pushes[m.name][4:8]] for m in library}
+    densities = {name: ResidualDensity.fit(np.concatenate(r)) for name, r in residuals.items()}
+    densities[POOLED] = ResidualDensity.fit(np.concatenate([np.concatenate(r) for r in residuals.values()]))
+    thresholds = {}
+    for m in library:
+        windows = [densities[m.name].log_likelihood(r)[window_contact(t, 0.01)]
+                   for r, t in zip(residuals[m.name], pushes[m.name][4:8])]
+        thresholds[m.name] = visit_thresholds(windows, 2, 0.001)
+    thresholds[POOLED] = tuple(min(t[k] for t in thresholds.values()) for k in range(2))
+    return Calibration(densities, thresholds, temperature=1.0, rate=0.001)
+
+
+def test_posterior_follows_the_evidence_window_by_window():
+    L = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, -5.0]])
+    path = posterior_path(L)
+    assert np.allclose(path[0], 0.5) and np.allclose(path.sum(axis=1), 1.0)
+    assert path[2, 1] == pytest.approx(1.0 / (1.0 + np.exp(-2.0)))
+    assert path[3].argmax() == 0  # the last window overturns it
+    assert steps_to_identify(path, 0) == 3 * WINDOW_STEPS and steps_to_identify(path, 1) is None
+    cooler = posterior_path(L, temperature=0.5)
+    assert cooler[2, 1] == pytest.approx(1.0 / (1.0 + np.exp(-1.0)))
+    prior = posterior_path(L, log_prior=np.log([0.99, 0.01]))
+    assert prior[0, 0] == pytest.approx(0.99)
+
+
+def test_temperature_is_chosen_by_held_out_calibration():
+    # Each window says the truth by one nat, but a tenth of the pushes mislead by 3 nats per window:
+    # full confidence is punished on those, so a temperature below 1 is chosen.
+    truths = [0] * 10
+    honest = np.array([[1.0] * 10, [0.0] * 10])
+    pushes = [honest] * 9 + [honest[::-1] * 3]
+    chosen, scores = fit_temperature(pushes, truths)
+    assert chosen < 1.0 and scores.max() == pytest.approx(scores[np.argmin(np.abs(np.geomspace(0.02, 1, 21) - chosen))])
+    assert fit_temperature([honest] * 5, [0] * 5)[0] == 1.0  # when evidence never misleads, take it whole
+
+
+def test_visit_thresholds_tighten_with_longer_visits():
+    rng = np.random.default_rng(1)
+    windows = [rng.normal(10.0, 3.0, size=8) for _ in range(20)]
+    thresholds = visit_thresholds(windows, 4, 0.05)
+    means = [w.mean() for w in windows]
+    assert thresholds[0] == pytest.approx(np.mean(means) - 1.6449 * np.std(means, ddof=1), abs=1e-3)
+    assert thresholds[0] < thresholds[-1] < 10.0  # a mean over more pushes strays less
+    assert np.all(np.diff(thresholds) > 0)
+    with pytest.raises(ValueError, match="2 held-out"):
+        visit_thresholds([np.array([1.0]), np.array([])], 2, 0.05)
+
+
+def test_calibration_round_trips_through_json(calibration):
+    again = Calibration.from_json(calibration.to_json())
+    assert again == calibration
+    assert again.density("new-7") == calibration.densities[POOLED]  # created modules use the pooled one
+    assert again.threshold("slides", 9) == calibration.thresholds["slides"][-1]
+    assert json.loads(calibration.to_json())["temperature"] == 1.0
+
+
+def test_two_different_synthetic_contexts_are_told_apart(library, calibration, pushes):
+    for truth, context in enumerate(("slides", "turns")):
+        for trial in pushes[context][8:10]:
+            L = np.stack([calibration.density(m.name).log_likelihood(window_residuals(m.predictor, trial))
+                          for m in library])
+            path = posterior_path(L, temperature=calibration.temperature)
+            assert path[-1].argmax() == truth and path[-1][truth] > 0.9
+            assert steps_to_identify(path, truth) is not None
+
+
+def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(library, calibration, pushes):
+    learner = SelfExtendingLearner(library, calibration)
+    decisions = [learner.observe(trial) for trial in pushes["veers"][:3]]
+    assert decisions[0].created and decisions[0].novelty < decisions[0].threshold
+    assert not any(d.created for d in decisions[1:])
+    assert all(d.identified == "new-1" == d.refined for d in decisions[1:])
+    assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 3
+    assert "new-1" in learner.calibration.densities  # judged on the two pushes after its first
+    learner.new_visit()
+    for trial in pushes["turns"][8:10]:
+        decision = learner.observe(trial)
+        assert not decision.created and decision.identified == "turns"
+    assert len(learner.modules) == 3 and len(learner.modules[1].trials) > 4  # refined, not duplicated
+    learner.new_visit()
+    again = learner.observe(pushes["veers"][3])  # the new context, met again, is known now
+    assert not again.created and again.identified == "new-1"
+
+
+def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
+    learner = SelfExtendingLearner(library, calibration)
+    trial = pushes["turns"][8]
+    first = learner.predict(trial)  # uniform: a blend of both modules
+    learner.observe(trial)
+    assert learner.weights()[1] > 0.99
+    second = learner.predict(trial)
+    own = learner.modules[1].predictor  # "turns", refined with the push it was sure of
+    assert len(learner.modules[1].trials) == 5
+    assert np.allclose(second, own.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger))
+    both = [m.predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger) for m in library]
+    assert np.allclose(first, blend(both, [0.5, 0.5]))
+
+
+def test_transferred_module_learns_local_experts_from_the_library(library, pushes):
+    new = transferred_module("new", pushes["veers"][:1], library)
+    scratch = train_module("scratch", pushes["veers"][:1])
+    assert len(new.transfer) == 8 and new.origin == "created"
+    assert len(new.predictor.experts_["local"].Y_) > len(scratch.predictor.experts_["local"].Y_)
+    assert len(new.predictor.experts_["global"].Y_) == len(scratch.predictor.experts_["global"].Y_)
+
+
+def test_library_saves_and_loads(tmp_path, library, pushes):
+    save_library(library, tmp_path / "library")
+    loaded = load_library(tmp_path / "library")
+    assert [m.name for m in loaded] == ["slides", "turns"]
+    trial = pushes["slides"][9]
+    assert np.allclose(loaded[0].predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger),
+                       library[0].predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger))
+    (tmp_path / "library" / "turns.joblib").unlink()
+    with pytest.raises(InputError, match="turns") as error:
+        load_library(tmp_path / "library")
+    assert error.value.field == "modules"
+    with pytest.raises(InputError, match="index"):
+        load_library(tmp_path)
+
+
+def test_blend_of_poses():
+    a, b = se3.from_euler6([[0, 0, 0.0, 0, 0, 0]] * 2), se3.from_euler6([[0, 0, 0.4, 0.2, 0, 0]] * 2)
+    assert np.allclose(blend([a, b], [1.0, 0.0]), a)
+    half = blend([a, b], [0.5, 0.5])
+    assert np.allclose(half[:, 0, 3], 0.1) and np.allclose(se3.to_euler6(half)[:, 2], 0.2)
+
+
+def test_exploration_prefers_pushes_the_modules_disagree_on():
+    points = np.array([[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0]])
+    still = np.repeat(np.eye(4)[None, None], 2, axis=0).repeat(4, axis=1)  # (M, T, 4, 4): both modules agree
+    apart = still.copy()
+    apart[1, :, 0, 3] = 0.05  # module 1 predicts the object 5 cm further
+    assert disagreement(still, np.array([0.5, 0.5]), points) == 0.0
+    assert disagreement(apart, np.array([0.5, 0.5]), points) == pytest.approx(0.025**2)
+    uninformative, telling = np.zeros((2, 3)), np.array([[2.0] * 3, [-2.0] * 3])
+    predictions = [still] * 5 + [apart]
+    likelihoods = [uninformative] * 5 + [telling]
+    chosen = run_session(predictions, likelihoods, 0, points, 1.0, "disagreement", np.random.default_rng(0))
+    assert len(chosen) == 1 and chosen[0]["identified"] and chosen[0]["candidate"] == 5
+    random_lengths = [len(run_session(predictions, likelihoods, 0, points, 1.0, "random", np.random.default_rng(s)))
+                      for s in range(20)]
+    assert np.mean(random_lengths) > 2.0
+    with pytest.raises(ValueError, match="policy"):
+        run_session(predictions, likelihoods, 0, points, 1.0, "greedy", np.random.default_rng(0))
