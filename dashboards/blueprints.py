@@ -23,6 +23,9 @@ FLOW_BLUEPRINTS: dict[str, dict[str, str]] = {
     # The shown grasps side by side under world/GRASP: object and hand over the grasp's samples;
     # beside it, each grasp's six pads as one image under tactile/GRASP, in the same order.
     "grasp-sim": dict(spatial_origin="world", series_origin="metrics", image_origin="tactile"),
+    # The sequence of pushes on one step timeline: each push's object and the mixture's prediction
+    # under world/push_N, the posterior over modules under posterior, creation events under events.
+    "push-self-extend": dict(spatial_origin="world", series_origin="posterior", text_origin="events"),
 }
 """Keyword arguments of ``spatial_and_series_blueprint`` for each flow name."""
 

@@ -87,8 +87,9 @@ class PushSimConfig(PushRecordingConfig):
 class DemoConfig(PushRecordingConfig):
     """The demo: a few pushes of a box, learned and reference predictors, cross-validated; a few
     grasps of a cylinder, classified; the closed-loop planner on a held-out object, calibrated on
-    those grasps; and, where the shared data sets are beside the project, real grasps judged by
-    the SVM (`real`, a small `grasp-real`)."""
+    those grasps; where the shared data sets are beside the project, real grasps judged by the
+    SVM (`real`, a small `grasp-real`); and a small self-extending learner that knows a box and a
+    polyflap and meets a wedge (`self_extension`, a small `push-self-extend`)."""
 
     folds: int = 2
     n_points: int = 200
@@ -108,6 +109,11 @@ class DemoConfig(PushRecordingConfig):
     real_grasps: bool = True  # also judge the real BTS3 grasps, when the shared data sets are beside the project
     real: GraspRealConfig = field(default_factory=lambda: GraspRealConfig(
         orientations=("both",), classifiers=("svm",), features=("electrodes",), folds=3))
+    self_extend: bool = True  # also a small `push-self-extend` (the `self_extension` section)
+    self_extension: SelfExtendConfig = field(default_factory=lambda: SelfExtendConfig(
+        known=("box", "polyflap"), new=("datasets/objects/wedge.obj",), sequence=("box", "wedge", "polyflap"),
+        pushes_per_visit=2, library_trials=10, validation_trials=3, pool_trials=3, candidates=2, sessions=3,
+        batch_size=4))
 
     def validate(self) -> None:
         super().validate()
@@ -123,6 +129,8 @@ class DemoConfig(PushRecordingConfig):
             self.closed_loop.validate()
         if self.real_grasps and self.real.folder().is_dir():
             self.real.validate()
+        if self.self_extend:
+            self.self_extension.validate()
         if not 2 <= self.folds <= self.trials:
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
         if self.track_pushes < 0:
@@ -182,6 +190,75 @@ class Exp2Config(PushExperimentConfig):
 
     trials: tuple[int, ...] = (9, 90, 450)
     predictors: tuple[str, ...] = ("multi_expert", "regression", "static", "constant_velocity")
+
+
+@dataclass(frozen=True)
+class SelfExtendConfig(RecordingSettings):
+    """`push-self-extend`: a library of modules for the `known` objects meets a `sequence` of
+    visits, `pushes_per_visit` pushes each, of known and `new` objects (a built-in name or a
+    mesh file, `.obj` or `.urdf`, named after its file), identifying, refining and adding modules.
+
+    Each known object's module learns from `library_trials` pushes; as many pushes of each new
+    object train its oracle. `validation_trials` held-out pushes per known object choose the
+    calibration, with novelty thresholds at the `false_creation_rate` quantile. Exploration runs
+    `sessions` sessions per known object, each offering `candidates` of its `pool_trials` pushes.
+    """
+
+    known: tuple[str, ...] = ("box", "polyflap", "cylinder")
+    new: tuple[str, ...] = ("linked_cylinders", "datasets/objects/wedge.obj")
+    sequence: tuple[str, ...] = ("box", "linked_cylinders", "polyflap", "wedge", "cylinder", "linked_cylinders",
+                                 "box", "wedge")
+    pushes_per_visit: int = 5
+    family: str = "random"
+    library_trials: int = 100
+    validation_trials: int = 15
+    pool_trials: int = 12
+    candidates: int = 6
+    sessions: int = 20
+    false_creation_rate: float = 0.02
+    batch_size: int = 20
+    n_points: int = 100
+
+    def object_names(self) -> dict[str, str]:
+        """Every object's name in the tables: a built-in's own, a mesh file's stem."""
+        return {entry: Path(entry).stem if Path(entry).suffix else entry for entry in (*self.known, *self.new)}
+
+    def mesh_files(self) -> dict[str, Path]:
+        """The new objects given as mesh files, by name, resolved against the project."""
+        return {Path(entry).stem: (PROJECT_ROOT / entry if not Path(entry).is_absolute() else Path(entry))
+                for entry in self.new if Path(entry).suffix}
+
+    def validate(self) -> None:
+        super().validate()
+        if len(self.known) < 2:
+            raise InputError("needs at least two known objects to tell apart", source="config", field="known")
+        for key in ("known", "new"):
+            for entry in getattr(self, key):
+                path = self.mesh_files().get(Path(entry).stem) if Path(entry).suffix else None
+                try:
+                    load_object(str(path) if path else entry)
+                except InputError as error:
+                    raise InputError(f"'{entry}': {error.reason}", source="config",
+                                     field=key) from None
+        names = list(self.object_names().values())
+        if len(set(names)) < len(names):
+            raise InputError("an object is named twice (known and new must differ)", source="config", field="new")
+        unknown = [name for name in self.sequence if name not in names]
+        if not self.sequence or unknown:
+            raise InputError(f"names objects of known or new ({', '.join(names)})"
+                             + (f", not '{unknown[0]}'" if unknown else ""), source="config", field="sequence")
+        if self.family not in FAMILIES or self.family in POLYFLAP_FAMILIES:
+            raise InputError(f"needs a push family for any object, not '{self.family}'", source="config",
+                             field="family")
+        for key, least in (("pushes_per_visit", 1), ("library_trials", 2), ("validation_trials", 2),
+                           ("pool_trials", 2), ("candidates", 2), ("sessions", 1), ("n_points", 2)):
+            if getattr(self, key) < least:
+                raise InputError(f"must be at least {least}", source="config", field=key)
+        if self.candidates > self.pool_trials:
+            raise InputError(f"cannot offer more than the pool's {self.pool_trials} pushes", source="config",
+                             field="candidates")
+        if not 0.0 < self.false_creation_rate < 0.5:
+            raise InputError("must be between 0 and 0.5", source="config", field="false_creation_rate")
 
 
 @dataclass(frozen=True)

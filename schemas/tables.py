@@ -614,3 +614,143 @@ ONE_STEP_NMSE = table(
         field("steps", pa.int32(), "1", "test steps"),
     ],
 )
+
+_VISIT_KEYS = [
+    field("object", pa.string(), "", "the object pushed (the truth, which the learner is not told)"),
+    field("trial", pa.int32(), "", "trial id"),
+]
+
+SELF_EXTEND_VALIDATION = table(
+    "self_extend_validation",
+    "push-self-extend: each held-out validation push of a known object, judged by the library on its own: "
+    "what the calibration (densities, temperature, thresholds) was chosen on.",
+    [
+        *_VISIT_KEYS,
+        field("identified", pa.string(), "", "the most probable module after the push (uniform prior)"),
+        field("correct", pa.bool_(), "", "whether that is the object's own module"),
+        field("steps_to_identify", pa.float64(), "1",
+              "steps after which the own module stays the most probable (NaN: not at the end)"),
+        field("posterior_true", pa.float64(), "1", "posterior of the own module after the push"),
+        field("novelty", pa.float64(), "1", "most probable module's mean log likelihood per window of contact [nats]"),
+        field("threshold", pa.float64(), "1", "that module's novelty threshold for a one-push visit [nats]"),
+        field("would_create", pa.bool_(), "", "whether the push alone would make the learner add a module"),
+    ],
+)
+
+SELF_EXTEND_LEARNER = table(
+    "self_extend_learner",
+    "push-self-extend: what the learner predicted and decided on each push of the sequence, in order.",
+    [
+        field("order", pa.int32(), "", "position of the push in the sequence"),
+        field("visit", pa.int32(), "", "visit of an object (the learner is told a new one begins, not which)"),
+        field("push_in_visit", pa.int32(), "", "push within the visit, from 0"),
+        *_VISIT_KEYS,
+        field("known", pa.bool_(), "", "whether the starting library had a module of the object"),
+        field("identified", pa.string(), "", "most probable module after the push, or the one created for it"),
+        field("created", pa.bool_(), "", "whether this push made the learner add a module"),
+        field("refined", pa.string(), "", "the module the push refined ('' none)"),
+        field("novelty", pa.float64(), "1",
+              "most probable module's mean log likelihood per window of contact over the visit so far [nats]"),
+        field("threshold", pa.float64(), "1", "the novelty threshold it was held against [nats] (NaN once created)"),
+        field("modules", pa.int32(), "1", "modules in the library after the push"),
+        field("weight_top", pa.float64(), "1", "the largest module weight of the mixture that predicted the push"),
+        field("module_before", pa.string(), "", "the module of that weight"),
+        field("steps_to_identify", pa.float64(), "1",
+              "steps after which the object's module (if the library had one) stays the most probable; NaN: not"),
+        field("E_av_norm_mixture", pa.float64(), "1", "E_av^norm of the learner's mixture prediction of the push"),
+    ],
+)
+
+SELF_EXTEND_BASELINES = table(
+    "self_extend_baselines",
+    "push-self-extend: per sequence push, the errors of an oracle module and of modules trained on the object's "
+    "earlier sequence pushes, from scratch and from a transferred initialisation.",
+    [
+        field("trial", pa.int32(), "", "trial id"),
+        field("pushes_seen", pa.int32(), "1", "pushes of the object in the sequence before this one"),
+        field("E_av_norm_oracle", pa.float64(), "1",
+              "E_av^norm of the module trained on the object's library (known) or oracle (new) pushes"),
+        field("E_av_norm_scratch", pa.float64(), "1", "E_av^norm of a module trained on the pushes seen only"),
+        field("E_av_norm_transfer", pa.float64(), "1",
+              "E_av^norm of a module whose local and shape experts also learned from the other objects' modules"),
+    ],
+)
+
+SELF_EXTEND_RESULTS = table(
+    "self_extend_results",
+    "push-self-extend: per push of the sequence, the true object, the module identified, whether one was created, "
+    "and the errors of the mixture, the oracle and a module trained from scratch (and by transfer).",
+    [*SELF_EXTEND_LEARNER, *list(SELF_EXTEND_BASELINES)[1:]],
+)
+
+SELF_EXTEND_SUMMARY = table(
+    "self_extend_summary",
+    "push-self-extend: per object of the sequence, identification, modules created and mean errors.",
+    [
+        field("object", pa.string(), "", "object"),
+        field("known", pa.bool_(), "", "whether the starting library had a module of it"),
+        field("pushes", pa.int32(), "1", "pushes in the sequence"),
+        field("visits", pa.int32(), "1", "visits"),
+        field("modules_created", pa.int32(), "1", "modules the learner created on its pushes"),
+        field("identified_correctly", pa.float64(), "1", "share of pushes after which its own module was identified"),
+        field("steps_to_identify_median", pa.float64(), "1", "median steps to identification"),
+        field("E_av_norm_mixture", pa.float64(), "1", "mean E_av^norm of the learner's mixture"),
+        field("E_av_norm_oracle", pa.float64(), "1", "mean E_av^norm of the oracle"),
+        field("E_av_norm_scratch", pa.float64(), "1", "mean E_av^norm from scratch (pushes after the first)"),
+        field("E_av_norm_transfer", pa.float64(), "1", "mean E_av^norm by transfer (pushes after the first)"),
+    ],
+)
+
+SELF_EXTEND_POSTERIORS = table(
+    "self_extend_posteriors",
+    "push-self-extend: the posterior over the library's modules before each push and after each window.",
+    [
+        field("order", pa.int32(), "", "position of the push in the sequence"),
+        *_VISIT_KEYS,
+        field("window", pa.int32(), "", "windows judged so far"),
+        field("step", pa.int32(), "", "steps into the push"),
+        field("module", pa.string(), "", "module"),
+        field("posterior", pa.float64(), "1", "its posterior probability"),
+    ],
+)
+
+SELF_EXTEND_EXPLORATION = table(
+    "self_extend_exploration",
+    "push-self-extend: each push made in an exploration session, choosing among candidate pushes by module "
+    "disagreement or at random, until the context is identified.",
+    [
+        field("object", pa.string(), "", "the known object pushed"),
+        field("session", pa.int32(), "", "session (both policies meet the same candidates)"),
+        field("policy", pa.string(), "", "'disagreement' or 'random'"),
+        field("candidates", pa.int32(), "1", "candidate pushes the session offered"),
+        field("trial", pa.int32(), "", "the push made"),
+        field("push", pa.int32(), "1", "pushes made so far"),
+        field("score", pa.float64(), "m2", "the push's disagreement score when chosen"),
+        field("posterior_true", pa.float64(), "1", "the own module's posterior after it"),
+        field("identified", pa.bool_(), "", "whether the context counts as identified after it"),
+    ],
+)
+
+SELF_EXTEND_THRESHOLDS = table(
+    "self_extend_thresholds",
+    "push-self-extend: the novelty thresholds chosen on the validation pushes, per module and visit length.",
+    [
+        field("module", pa.string(), "", "module ('*': any module without held-out pushes, i.e. created ones)"),
+        field("pushes", pa.int32(), "1", "pushes of the visit so far"),
+        field("threshold", pa.float64(), "1", "mean log likelihood per window of contact below which no module fits"),
+    ],
+)
+
+SELF_EXTEND_EXPLORATION_SUMMARY = table(
+    "self_extend_exploration_summary",
+    "push-self-extend: per known object and policy, the pushes exploration sessions needed to identify the context.",
+    [
+        field("object", pa.string(), "", "the known object pushed"),
+        field("policy", pa.string(), "", "'disagreement' or 'random'"),
+        field("sessions", pa.int32(), "1", "sessions"),
+        field("identified", pa.int32(), "1", "sessions that identified the context before the candidates ran out"),
+        field("pushes_mean", pa.float64(), "1", "mean pushes made (all of them where it was not identified)"),
+        field("pushes_median", pa.float64(), "1", "median pushes made"),
+        field("first_push_identified", pa.float64(), "1", "share of sessions identified by the first push"),
+    ],
+)

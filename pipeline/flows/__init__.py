@@ -16,7 +16,7 @@ from pipeline.checks import check_camera_recordings, check_grasp_recordings, che
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
                               GraspKlrConfig, GraspPrimitivesConfig, GraspRealConfig, GraspSamplesConfig, GraspSimConfig,
                               ImportBts3Config, ImportMitPushConfig, PushExperimentConfig, PushRealConfig, PushSimConfig,
-                              TrackConfig, TrackExpConfig)
+                              SelfExtendConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -61,6 +61,10 @@ FLOWS = {
               ("push-linked", "push paper annex: train on a cylinder and a box, test on linked cylinders",
                PushExperimentConfig),
           )),
+        FlowSpec("push-self-extend", "a module library meets known and new objects one visit at a time: identify "
+                                     "the context of each push, refine or add modules; exploration by module "
+                                     "disagreement vs random", SelfExtendConfig,
+                 "pipeline.flows.self_extend:push_self_extend", check_push_recordings),
         FlowSpec("track", "replay the camera episodes of --from DIR through the trackers (static, learned, "
                           "sampling, pure prediction)", TrackConfig, "pipeline.flows.tracking:track",
                  check_camera_recordings, needs_from=True),

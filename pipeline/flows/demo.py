@@ -11,6 +11,7 @@ from pipeline.flows.grasp_experiments import classify_grasps
 from pipeline.flows.grasping import grasp_sim
 from pipeline.flows.real import grasp_real
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
+from pipeline.flows.self_extend import learn_and_extend, register_meshes, simulated
 from pipeline.flows.tracking import track_and_summarise
 from pipeline.run import RunContext
 from stages.push.extract import extract_push
@@ -25,7 +26,8 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     model → a few balanced grasps of a cylinder, recorded, extracted and classified by stability
     (cross-validated AdaBoost and KLR) → grasps planned on a held-out box, executed open loop and
     in operation mode with AdaBoost calibrated on the cylinder's grasps → the real BTS3 grasps,
-    imported and judged by the SVM (when the shared data sets are there) → report."""
+    imported and judged by the SVM (when the shared data sets are there) → a self-extending module
+    library meets a box, a polyflap and a new wedge, and explores → report."""
     blueprint = FLOW_BLUEPRINTS["demo"]
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
@@ -35,6 +37,10 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
             parts.append(DatasetPart("track", config.object, config.family,
                                      [TRACK_ID + i for i in range(config.track_pushes)], camera=config.track_camera))
         episodes = simulate_parts(ctx, parts, config)
+    self_extend = config.self_extend and ctx.from_dir is None
+    if self_extend:  # its pushes are extracted with the others; the predictors keep to their own data set
+        register_meshes(config.self_extension)
+        episodes = episodes + simulated(ctx, config.self_extension)
     tables = ctx.run("extract", extract_push, {"blueprint": blueprint}, {"episodes": episodes})
     outputs = evaluate_predictors(ctx, tables, experiment="demo", predictors=list(config.predictors),
                                   train_sizes=None, folds=config.folds, n_points=config.n_points, seed=config.seed,
@@ -55,4 +61,6 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
             operate_held_out(ctx, config.closed_loop, grasps, held_out)
     if config.real_grasps and config.real.folder().is_dir():  # the shared data sets are optional
         grasp_real(ctx, config.real)
+    if self_extend:
+        learn_and_extend(ctx, config.self_extension, tables)
 

@@ -21,53 +21,15 @@ import json
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from scipy.special import logsumexp
 from scipy.stats import norm
 from scipy.stats import t as student_t
 
-from stages.push.experts import CONTACT_GAP
-from stages.push import frames
-from stages.push.predictor import PushPredictor
-from stages.push.trials import PushTrial
+from stages.push.windows import RESIDUALS, WINDOW_STEPS
 
-WINDOW_STEPS = 15  # one second at 15 Hz
 DEGREES_OF_FREEDOM = 4  # of the Student-t residual density: model errors are heavy-tailed
 TEMPERATURES = tuple(np.geomspace(0.02, 1.0, 21))
 POOLED = "*"  # the calibration's entry for modules it has no held-out pushes of (created ones)
-RESIDUALS = ("dx", "dy", "dz", "rx", "ry", "rz")  # m and rotation vector, rad
-
-
-def window_starts(trial: PushTrial) -> np.ndarray:
-    """First steps of the windows a push is judged over (the last, partial window dropped)."""
-    return np.arange(0, len(trial.finger) - WINDOW_STEPS, WINDOW_STEPS)
-
-
-def window_residuals(predictor: PushPredictor, trial: PushTrial) -> np.ndarray:
-    """(W, 6) observed minus predicted end pose of each window: position (m), rotation vector (rad).
-
-    The predictor's random stream restarts for each push, as in `predict_trajectory`, so the
-    residuals of a push do not depend on what was judged before.
-    """
-    T, finger = trial.T_world_object, trial.finger
-    yaw = frames.push_yaw(finger)
-    predictor._rng = np.random.default_rng(getattr(predictor, "random_state", 0))
-    residuals = []
-    for start in window_starts(trial):
-        pose = T[start]
-        for t in range(start, start + WINDOW_STEPS):
-            pose = predictor.predict_step(trial.model, pose, finger[t], finger[t + 1], yaw)
-        observed = T[start + WINDOW_STEPS]
-        rotation = Rotation.from_matrix(observed[:3, :3] @ pose[:3, :3].T).as_rotvec()
-        residuals.append(np.r_[observed[:3, 3] - pose[:3, 3], rotation])
-    return np.asarray(residuals).reshape(-1, len(RESIDUALS))
-
-
-def window_contact(trial: PushTrial, finger_radius: float) -> np.ndarray:
-    """(W,) whether the finger touches the object (observed) anywhere in each window."""
-    T, finger = trial.T_world_object, trial.finger
-    _, gap = frames.contact_frames(trial.model, T[:-1], finger[:-1], finger_radius)
-    return np.array([np.any(gap[s:s + WINDOW_STEPS] <= CONTACT_GAP) for s in window_starts(trial)], dtype=bool)
 
 
 @dataclass(frozen=True)

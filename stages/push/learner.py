@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from stages.push.contexts import Calibration, posterior_path, window_contact, window_residuals
+from stages.push.contexts import Calibration, posterior_path
+from stages.push.windows import window_contact, window_residuals
 from stages.push.modules import Module, transferred_module
 from stages.push.trials import PushTrial
 

@@ -8,14 +8,14 @@ import pytest
 
 from schemas.errors import InputError
 from stages.common import se3
-from stages.push.contexts import (POOLED, WINDOW_STEPS, Calibration, ResidualDensity, fit_temperature,
-                                  posterior_path, steps_to_identify, visit_thresholds, window_contact,
-                                  window_residuals)
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature, posterior_path,
+                                  steps_to_identify, visit_thresholds)
 from stages.push.exploration import disagreement, run_session
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
 from stages.push.objects import load_object
 from stages.push.trials import PushTrial
+from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals
 
 BOX = load_object("box")  # half extents 0.1 x 0.06 x 0.05 m
 STEPS = 3 * WINDOW_STEPS + 1

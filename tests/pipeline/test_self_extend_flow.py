@@ -1,0 +1,92 @@
+"""`push-self-extend` end to end at a tiny size: every table, the library it ends with, Rerun.
+
+Four pushes per module are far too few for the science (the flow's defaults are for that); what
+is asserted is the wiring: every push of the sequence met once and in order, the baselines
+trained on exactly the pushes seen before, one created module per creation, calibration on the
+validation pushes, both exploration policies on every known object.
+"""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import config as configlib
+from pipeline.configs import SelfExtendConfig
+from pipeline.engine import run_flow
+from schemas.errors import InputError
+from stages.common.rerun_log import summarize_rrd, verify_rrd
+
+TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge]", "pushes_per_visit=2",
+        "library_trials=4", "validation_trials=2", "pool_trials=2", "candidates=2", "sessions=1", "batch_size=6",
+        "n_points=30"]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    config = configlib.to_dict(configlib.resolve(SelfExtendConfig, overrides=TINY))
+    return run_flow("push-self-extend", config, tmp_path_factory.mktemp("self-extend") / "run", show_progress=False)
+
+
+def table(run, name):
+    return pd.read_parquet(run / "tables" / f"{name}.parquet")
+
+
+def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
+    results = table(run, "self_extend_results")
+    assert results["order"].tolist() == [0, 1, 2, 3]
+    assert results["object"].tolist() == ["box", "box", "wedge", "wedge"]
+    assert results["known"].tolist() == [True, True, False, False]
+    assert results["visit"].tolist() == [0, 0, 1, 1] and results["push_in_visit"].tolist() == [0, 1, 0, 1]
+    assert results["pushes_seen"].tolist() == [0, 1, 0, 1]
+    first = results["pushes_seen"] == 0  # nothing to train scratch or transfer on yet
+    assert results.loc[first, ["E_av_norm_scratch", "E_av_norm_transfer"]].isna().all().all()
+    assert results.loc[~first, ["E_av_norm_scratch", "E_av_norm_transfer"]].notna().all().all()
+    assert results[["E_av_norm_mixture", "E_av_norm_oracle"]].notna().all().all()
+    assert np.allclose(results.loc[results["visit"] == 0, "weight_top"].iloc[0], 0.5)  # uniform at first
+    created = int(results["created"].sum())
+    assert results["modules"].iloc[-1] == 2 + created
+    library = json.loads((run / "models" / "library-final" / "library.json").read_text())["modules"]
+    assert [m["name"] for m in library][:2] == ["box", "polyflap"]
+    assert [m["origin"] for m in library] == ["trained"] * 2 + ["created"] * created
+    assert sum(m["pushes"] for m in library) >= 2 * 4  # refined pushes are added, never dropped
+
+
+def test_calibration_is_chosen_on_the_validation_pushes(run):
+    validation = table(run, "self_extend_validation")
+    assert sorted(validation["object"]) == ["box", "box", "polyflap", "polyflap"]
+    thresholds = table(run, "self_extend_thresholds")
+    assert set(thresholds["module"]) == {"box", "polyflap", "*"} and set(thresholds["pushes"]) == {1, 2}
+    contexts = json.loads((run / "models" / "contexts.json").read_text())
+    assert set(contexts["densities"]) == {"box", "polyflap", "*"} and 0 < contexts["temperature"] <= 1
+    assert contexts["rate"] == SelfExtendConfig().false_creation_rate
+    posteriors = table(run, "self_extend_posteriors")
+    sums = posteriors.groupby(["order", "window"])["posterior"].sum()
+    assert np.allclose(sums, 1.0)
+
+
+def test_both_exploration_policies_run_on_every_known_object(run):
+    summary = table(run, "self_extend_exploration_summary")
+    assert set(zip(summary["object"], summary["policy"])) == {
+        (o, p) for o in ("box", "polyflap") for p in ("disagreement", "random")}
+    assert (summary["pushes_mean"] >= 1).all() and (summary["pushes_mean"] <= 2).all()
+    for figure in ("self_extend_exploration.png", "self_extend_transfer.png"):
+        assert (run / "figures" / figure).stat().st_size > 1000
+
+
+def test_rerun_shows_the_posterior_and_every_push(run):
+    path = run / "rerun" / "self_extend.rrd"
+    verify_rrd(path)
+    entities = summarize_rrd(path).entity_paths
+    assert {"/posterior/box", "/posterior/polyflap", "/events"} <= set(entities)
+    assert any(e.startswith("/world/push_003/") for e in entities)
+
+
+def test_bad_configs_name_the_key():
+    for overrides, key in ((["sequence=[box,teapot]"], "sequence"), (["known=[box]"], "known"),
+                           (['new=["nowhere/teapot.obj"]'], "new"), (["candidates=20"], "candidates"),
+                           (["family=inside"], "family")):
+        with pytest.raises(InputError) as error:
+            configlib.resolve(SelfExtendConfig, overrides=overrides).validate()
+        assert error.value.field == key, overrides
