@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import logsumexp
-from scipy.stats import norm
 from scipy.stats import t as student_t
 
 from stages.push.windows import RESIDUALS, WINDOW_STEPS
@@ -98,13 +97,24 @@ def steps_to_identify(posterior: np.ndarray, truth: int) -> int | None:
     return 0 if len(wrong) == 0 else int(wrong[-1] + 1) * WINDOW_STEPS
 
 
-def visit_thresholds(own_windows: list[np.ndarray], max_pushes: int, rate: float) -> tuple[float, ...]:
-    """Novelty thresholds for visits of 1 … `max_pushes` pushes: the `rate` quantile of the mean
-    log likelihood per window of contact over k pushes of the module's own context.
+def held_out_likelihoods(residuals: list[np.ndarray]) -> list[np.ndarray]:
+    """Each push's window log likelihoods under a density fitted on the other pushes' residuals
+    (leave one push out), so that a module is not judged by a density fitted to the very
+    residuals it is judged on."""
+    if len(residuals) < 2:
+        raise ValueError(f"leaving one push out needs at least 2 pushes, got {len(residuals)}")
+    return [ResidualDensity.fit(np.concatenate(residuals[:i] + residuals[i + 1:])).log_likelihood(r)
+            for i, r in enumerate(residuals)]
 
-    The per-push means of held-out pushes are taken as normal, so a visit of k pushes has the
-    same mean and 1/√k their spread; a normal rather than the pushes' own quantile, because a
-    few dozen held-out pushes cannot show a 2 % quantile (it would be their minimum).
+
+def visit_thresholds(own_windows: list[np.ndarray], max_pushes: int, rate: float) -> tuple[float, ...]:
+    """Novelty thresholds for visits of 1 … `max_pushes` pushes: the lower `rate` prediction bound
+    of the mean log likelihood per window of contact over k new pushes of the module's own context.
+
+    The per-push means of n held-out pushes are taken as normal with unknown mean and spread, so
+    the mean of k new ones lies below x̄ − t_{n−1} · s · √(1/k + 1/n) with probability `rate`:
+    a visit of more pushes strays less from the mean, and a module judged on few pushes (a
+    created one) gets the wider bound its few pushes warrant.
 
     Args:
         own_windows: per held-out push, the module's log likelihoods of its windows of contact.
@@ -112,8 +122,9 @@ def visit_thresholds(own_windows: list[np.ndarray], max_pushes: int, rate: float
     means = np.array([np.mean(w) for w in own_windows if len(w)])
     if len(means) < 2:
         raise ValueError(f"need at least 2 held-out pushes with windows of contact, got {len(means)}")
-    centre, spread = means.mean(), means.std(ddof=1)
-    return tuple(float(norm.ppf(rate, centre, spread / np.sqrt(k))) for k in range(1, max_pushes + 1))
+    n, centre, spread = len(means), means.mean(), means.std(ddof=1)
+    quantile = student_t.ppf(rate, n - 1)
+    return tuple(float(centre + quantile * spread * np.sqrt(1.0 / k + 1.0 / n)) for k in range(1, max_pushes + 1))
 
 
 @dataclass(frozen=True)
@@ -137,7 +148,7 @@ class Calibration:
         """With a module's own density and thresholds, from its residuals on pushes it had not
         learned from (a created module's, on the later pushes of the visit that made it)."""
         density = ResidualDensity.fit(np.concatenate(residuals))
-        windows = [density.log_likelihood(r)[c] for r, c in zip(residuals, contact)]
+        windows = [L[c] for L, c in zip(held_out_likelihoods(residuals), contact)]
         longest = len(self.thresholds[POOLED])
         return Calibration({**self.densities, module: density},
                            {**self.thresholds, module: visit_thresholds(windows, longest, self.rate)},

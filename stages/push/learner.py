@@ -20,14 +20,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from stages.push.contexts import Calibration, posterior_path
-from stages.push.windows import window_contact, window_residuals
 from stages.push.modules import Module, transferred_module
 from stages.push.trials import PushTrial
+from stages.push.windows import window_contact, window_residuals
 
 REFINE_CONFIDENCE = 0.9  # a push refines the most probable module only when it is at least this sure
 CREATED_PRIOR = 0.999  # the visit's belief in the module just created for it
 MIN_WEIGHT = 1e-3  # modules less probable than this are left out of a mixture prediction
-MIN_HELD_OUT = 2  # pushes a created module is judged on before it is calibrated on its own
+MIN_HELD_OUT = 3  # pushes a created module is judged on before it is calibrated on its own
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature,  # noqa: E402
-                                  posterior_path, steps_to_identify, visit_thresholds)
+                                  held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
 from stages.push.exploration import run_session  # noqa: E402
 from stages.push.learner import SelfExtendingLearner  # noqa: E402
 from stages.push.library_stages import object_of, trials_of  # noqa: E402
@@ -42,28 +42,32 @@ CURVE_COLORS = {"transfer": (0.1, 0.6, 0.2), "scratch": (0.9, 0.5, 0.1), "oracle
 
 
 def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_visit: int) -> dict:
-    """Stage `calibrate-contexts`: from the validation pushes, each module's residual density (and a pooled
-    one for created modules), the posterior's temperature and the novelty thresholds (per module,
-    the `false_creation_rate` quantile of its mean log likelihood per window of contact over
-    visits of 1 … `max_visit` of its own object's pushes). Writes `models/contexts.json` and
+    """Stage `calibrate-contexts`: from the validation pushes, each module's residual density (and
+    a pooled one for created modules), the posterior's temperature and the novelty thresholds (per
+    module, the `false_creation_rate` prediction bound of its mean log likelihood per window of
+    contact over visits of 1 … `max_visit` of its own object's pushes). A push is judged by its
+    own module's density fitted without it. Writes `models/contexts.json`,
     `tables/self_extend_validation.parquet` (one row per validation push) and
     `tables/self_extend_thresholds.parquet`."""
     parts = [joblib.load(path) for path in inputs["judged"]]
     names = parts[0]["modules"]
     pushes = [push for part in parts for push in part["pushes"]]
     truths = [names.index(p["object"]) for p in pushes]
-    own = {name: np.concatenate([p["residuals"][t] for p, t in zip(pushes, truths) if t == m])
-           for m, name in enumerate(names)}
-    densities = {name: ResidualDensity.fit(r) for name, r in own.items()}
-    densities[POOLED] = ResidualDensity.fit(np.concatenate(list(own.values())))
+    own = {m: [i for i, t in enumerate(truths) if t == m] for m in range(len(names))}
+    densities = {name: ResidualDensity.fit(np.concatenate([pushes[i]["residuals"][m] for i in own[m]]))
+                 for m, name in enumerate(names)}
+    densities[POOLED] = ResidualDensity.fit(np.concatenate([p["residuals"][t] for p, t in zip(pushes, truths)]))
+    # Every push judged by the other modules' densities, and by its own module's left out of it.
     likelihoods = [np.stack([densities[n].log_likelihood(r) for n, r in zip(names, p["residuals"])]) for p in pushes]
+    for m in own:
+        for i, L in zip(own[m], held_out_likelihoods([pushes[i]["residuals"][m] for i in own[m]])):
+            likelihoods[i][m] = L
     temperature, _ = fit_temperature(likelihoods, truths)
-    own_windows = {name: [L[m, p["contact"]] for L, p, t in zip(likelihoods, pushes, truths) if t == m]
-                   for m, name in enumerate(names)}
-    thresholds = {name: visit_thresholds(w, max_visit, false_creation_rate) for name, w in own_windows.items()}
-    thresholds[POOLED] = visit_thresholds(
-        [densities[POOLED].log_likelihood(p["residuals"][t][p["contact"]]) for p, t in zip(pushes, truths)],
-        max_visit, false_creation_rate)
+    thresholds = {name: visit_thresholds([likelihoods[i][m][pushes[i]["contact"]] for i in own[m]], max_visit,
+                                         false_creation_rate) for m, name in enumerate(names)}
+    pooled = held_out_likelihoods([p["residuals"][t] for p, t in zip(pushes, truths)])
+    thresholds[POOLED] = visit_thresholds([L[p["contact"]] for L, p in zip(pooled, pushes)], max_visit,
+                                          false_creation_rate)
     calibration = Calibration(densities, thresholds, temperature, false_creation_rate)
     rows = []
     for L, p, truth in zip(likelihoods, pushes, truths):

@@ -8,8 +8,8 @@ import pytest
 
 from schemas.errors import InputError
 from stages.common import se3
-from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature, posterior_path,
-                                  steps_to_identify, visit_thresholds)
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature, held_out_likelihoods,
+                                  posterior_path, steps_to_identify, visit_thresholds)
 from stages.push.exploration import disagreement, run_session
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
@@ -103,11 +103,26 @@ def test_visit_thresholds_tighten_with_longer_visits():
     windows = [rng.normal(10.0, 3.0, size=8) for _ in range(20)]
     thresholds = visit_thresholds(windows, 4, 0.05)
     means = [w.mean() for w in windows]
-    assert thresholds[0] == pytest.approx(np.mean(means) - 1.6449 * np.std(means, ddof=1), abs=1e-3)
+    bound = 1.7291 * np.std(means, ddof=1) * np.sqrt(1 + 1 / 20)  # t quantile with 19 degrees of freedom
+    assert thresholds[0] == pytest.approx(np.mean(means) - bound, abs=1e-3)
     assert thresholds[0] < thresholds[-1] < 10.0  # a mean over more pushes strays less
     assert np.all(np.diff(thresholds) > 0)
+    spread = [np.full(4, mean) for mean in (9.0, 10.0, 11.0)]
+    assert visit_thresholds(spread, 1, 0.05)[0] < visit_thresholds(spread * 7, 1, 0.05)[0] - 1.5  # 3 pushes vs 21
     with pytest.raises(ValueError, match="2 held-out"):
         visit_thresholds([np.array([1.0]), np.array([])], 2, 0.05)
+
+
+def test_held_out_likelihoods_leave_each_push_out():
+    rng = np.random.default_rng(2)
+    residuals = [rng.normal(scale=0.01, size=(5, 6)) for _ in range(3)]
+    residuals[2] = residuals[2] * 5.0  # one push far worse than the others
+    held_out = held_out_likelihoods(residuals)
+    in_sample = ResidualDensity.fit(np.concatenate(residuals)).log_likelihood(residuals[2])
+    assert held_out[2].mean() < in_sample.mean()  # judged by the others, it looks as bad as it is
+    assert np.allclose(held_out[0], ResidualDensity.fit(np.concatenate(residuals[1:])).log_likelihood(residuals[0]))
+    with pytest.raises(ValueError, match="at least 2"):
+        held_out_likelihoods(residuals[:1])
 
 
 def test_calibration_round_trips_through_json(calibration):
@@ -130,19 +145,19 @@ def test_two_different_synthetic_contexts_are_told_apart(library, calibration, p
 
 def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(library, calibration, pushes):
     learner = SelfExtendingLearner(library, calibration)
-    decisions = [learner.observe(trial) for trial in pushes["veers"][:3]]
+    decisions = [learner.observe(trial) for trial in pushes["veers"][:4]]
     assert decisions[0].created and decisions[0].novelty < decisions[0].threshold
     assert not any(d.created for d in decisions[1:])
     assert all(d.identified == "new-1" == d.refined for d in decisions[1:])
-    assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 3
-    assert "new-1" in learner.calibration.densities  # judged on the two pushes after its first
+    assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 4
+    assert "new-1" in learner.calibration.densities  # judged on the three pushes after its first
     learner.new_visit()
     for trial in pushes["turns"][8:10]:
         decision = learner.observe(trial)
         assert not decision.created and decision.identified == "turns"
     assert len(learner.modules) == 3 and len(learner.modules[1].trials) > 4  # refined, not duplicated
     learner.new_visit()
-    again = learner.observe(pushes["veers"][3])  # the new context, met again, is known now
+    again = learner.observe(pushes["veers"][4])  # the new context, met again, is known now
     assert not again.created and again.identified == "new-1"
 
 
