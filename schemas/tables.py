@@ -754,3 +754,19 @@ SELF_EXTEND_EXPLORATION_SUMMARY = table(
         field("first_push_identified", pa.float64(), "1", "share of sessions identified by the first push"),
     ],
 )
+
+SELF_EXTEND_EXPLORATION_COMPARISON = table(
+    "self_extend_exploration_comparison",
+    "push-self-extend: exploration by module disagreement against random pushes, session by session on the same "
+    "candidates, per known object and over all.",
+    [
+        field("object", pa.string(), "", "the known object, or 'all'"),
+        field("sessions", pa.int32(), "1", "sessions"),
+        field("pushes_disagreement", pa.float64(), "1", "mean pushes to identification, choosing by disagreement"),
+        field("pushes_random", pa.float64(), "1", "mean pushes to identification, choosing at random"),
+        field("fewer", pa.int32(), "1", "sessions where disagreement needed fewer pushes"),
+        field("same", pa.int32(), "1", "sessions where both needed as many"),
+        field("more", pa.int32(), "1", "sessions where disagreement needed more"),
+        field("p_value", pa.float64(), "1", "two-sided sign test of fewer against more"),
+    ],
+)

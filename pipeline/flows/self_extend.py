@@ -9,8 +9,10 @@ from dashboards.blueprints import FLOW_BLUEPRINTS
 from stages.push.extract import extract_push
 from stages.push.object_files import DEFAULT_MASS
 from stages.push.object_registry import register_object
+from stages.push.exploration import explore
 from stages.push.library_stages import fit_module, gather_library, judge_pushes
-from stages.push.self_extend import baselines, calibrate, explore, self_extend, summarise
+from stages.push.self_extend import baselines, calibrate, self_extend
+from stages.push.self_extend_summary import summarise
 
 # First trial id of each data set, so that no two pushes of the run share one (nor a seed).
 FIRST_IDS = {"library": 0, "oracle": 1_000_000, "validation": 2_000_000, "pool": 3_000_000, "sequence": 4_000_000}

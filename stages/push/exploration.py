@@ -13,13 +13,26 @@ tried in random order.
 
 from __future__ import annotations
 
-import numpy as np
+from pathlib import Path
 
-from stages.common import metrics
-from stages.push.contexts import posterior_path
-from stages.push.learner import blend
+import joblib
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy.stats import binomtest  # noqa: E402
+
+from stages.common import metrics  # noqa: E402
+from stages.common.figures import save_figure  # noqa: E402
+from stages.common.parquet_io import write_table  # noqa: E402
+from stages.push.contexts import Calibration, posterior_path  # noqa: E402
+from stages.push.learner import blend  # noqa: E402
+from stages.push.objects import load_object  # noqa: E402
 
 IDENTIFIED = 0.9  # a context is identified when its module is the most probable with at least this
+POLICY_COLORS = {"disagreement": (0.1, 0.6, 0.2), "random": (0.5, 0.5, 0.5)}
 
 
 def disagreement(predictions: np.ndarray, weights: np.ndarray, points: np.ndarray) -> float:
@@ -65,3 +78,86 @@ def run_session(predictions: list[np.ndarray], log_likelihoods: list[np.ndarray]
         if identified:
             break
     return rows
+
+
+def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, n_points: int, seed: int) -> dict:
+    """Stage `explore`: per known object, `sessions` sessions that each offer `candidates` pool
+    pushes, pushed by module disagreement and in random order until the context is identified.
+    Writes `tables/self_extend_exploration.parquet` (one row per push made), its summary
+    `tables/self_extend_exploration_summary.parquet`, the paired comparison of the policies
+    `tables/self_extend_exploration_comparison.parquet` and `figures/self_extend_exploration.png`."""
+    calibration = Calibration.from_json(Path(inputs["calibration"][0]).read_text())
+    rows = []
+    for path in inputs["judged"]:
+        part = joblib.load(path)
+        names, pushes = part["modules"], part["pushes"]
+        object = pushes[0]["object"]
+        points = load_object(object).sample_points(n_points, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        for session in range(sessions):
+            offered = rng.choice(len(pushes), size=min(candidates, len(pushes)), replace=False)
+            predictions = [pushes[i]["predictions"] for i in offered]
+            likelihoods = [np.stack([calibration.density(n).log_likelihood(r)
+                                     for n, r in zip(names, pushes[i]["residuals"])]) for i in offered]
+            for policy in ("disagreement", "random"):
+                made = run_session(predictions, likelihoods, names.index(object), points, calibration.temperature,
+                                   policy, np.random.default_rng([seed, session]))
+                rows.extend({"object": object, "session": session, "policy": policy, "candidates": len(offered),
+                             "trial": pushes[offered[r["candidate"]]]["trial"],
+                             **{k: v for k, v in r.items() if k != "candidate"}} for r in made)
+    table = pd.DataFrame(rows)
+    write_table(table, out_dir / "tables" / "self_extend_exploration.parquet", "self_extend_exploration")
+    summary = exploration_summary(table)
+    write_table(summary, out_dir / "tables" / "self_extend_exploration_summary.parquet",
+                "self_extend_exploration_summary")
+    write_table(policy_comparison(table), out_dir / "tables" / "self_extend_exploration_comparison.parquet",
+                "self_extend_exploration_comparison")
+    plot_exploration(summary, out_dir / "figures" / "self_extend_exploration.png")
+    return {f"pushes[{r.object}:{r.policy}]": round(float(r.pushes_mean), 2) for r in summary.itertuples()}
+
+
+def exploration_summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per object and policy: sessions, how many identified the context, and the pushes it took
+    (sessions that never identified it count all the pushes they made)."""
+    last = table.groupby(["object", "policy", "session"], sort=False).last().reset_index()
+    rows = []
+    for (object, policy), group in last.groupby(["object", "policy"], sort=False):
+        rows.append({"object": object, "policy": policy, "sessions": len(group),
+                     "identified": int(group["identified"].sum()), "pushes_mean": float(group["push"].mean()),
+                     "pushes_median": float(group["push"].median()),
+                     "first_push_identified": float((group["identified"] & (group["push"] == 1)).mean())})
+    return pd.DataFrame(rows)
+
+
+def policy_comparison(table: pd.DataFrame) -> pd.DataFrame:
+    """Per object and over all: session by session (the same candidates for both policies), how
+    often choosing by disagreement needed fewer pushes than random, as many, or more, and the
+    two-sided sign test of fewer against more."""
+    pushes = table.groupby(["object", "session", "policy"], sort=False)["push"].max().unstack("policy")
+    rows = []
+    for object, group in [*pushes.groupby(level="object", sort=False), ("all", pushes)]:
+        fewer = int((group["disagreement"] < group["random"]).sum())
+        more = int((group["disagreement"] > group["random"]).sum())
+        rows.append({"object": object, "sessions": len(group),
+                     "pushes_disagreement": float(group["disagreement"].mean()),
+                     "pushes_random": float(group["random"].mean()), "fewer": fewer,
+                     "same": len(group) - fewer - more, "more": more,
+                     "p_value": float(binomtest(fewer, fewer + more).pvalue) if fewer + more else 1.0})
+    return pd.DataFrame(rows)
+
+
+def plot_exploration(summary: pd.DataFrame, path: Path) -> None:
+    """Mean pushes to identify each known object's context, by policy."""
+    objects = list(dict.fromkeys(summary["object"]))
+    figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    width = 0.38
+    for k, policy in enumerate(("disagreement", "random")):
+        rows = summary[summary["policy"] == policy].set_index("object").reindex(objects)
+        axis.bar(np.arange(len(objects)) + (k - 0.5) * width, rows["pushes_mean"], width, label=policy,
+                 color=POLICY_COLORS[policy])
+    axis.set_xticks(np.arange(len(objects)), objects)
+    axis.set_ylabel("pushes until identified (mean)")
+    axis.set_title("exploration: pushes chosen by module disagreement vs random")
+    axis.grid(alpha=0.3, axis="y")
+    axis.legend()
+    save_figure(figure, path)

@@ -1,5 +1,6 @@
-"""Stages of `push-self-extend`: the calibration, the learner's run over a sequence of objects,
-the baselines it is measured against, and exploration (the library: `library_stages`).
+"""Stages of `push-self-extend`: the calibration, the learner's run over a sequence of objects and
+the baselines it is measured against (the library: `library_stages`; exploration: `exploration`;
+the tables and figure that gather them: `self_extend_summary`).
 
 Data sets of the run (the `dataset` column of the trials): `library` (pushes each known
 object's module learns from), `oracle` (as many pushes of each new object, for the module the
@@ -14,31 +15,21 @@ from __future__ import annotations
 from pathlib import Path
 
 import joblib
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from stages.common import metrics, se3  # noqa: E402
-from stages.common.atomic import AtomicFile  # noqa: E402
-from stages.common.figures import save_figure  # noqa: E402
-from stages.common.parquet_io import read_table, write_table  # noqa: E402
-from stages.common.rerun_log import Recording  # noqa: E402
-from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature,  # noqa: E402
+from stages.common import metrics, se3
+from stages.common.atomic import AtomicFile
+from stages.common.parquet_io import write_table
+from stages.common.rerun_log import Recording
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature,
                                   held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
-from stages.push.exploration import run_session  # noqa: E402
-from stages.push.learner import SelfExtendingLearner  # noqa: E402
-from stages.push.library_stages import object_of, trials_of  # noqa: E402
-from stages.push.modules import Module, load_library, save_library, train_module, transferred_module  # noqa: E402
-from stages.push.objects import load_object  # noqa: E402
-from stages.push.simulate import SAMPLE_HZ  # noqa: E402
-from stages.push.trials import PushTrial  # noqa: E402
-from stages.push.windows import WINDOW_STEPS  # noqa: E402
-
-POLICY_COLORS = {"disagreement": (0.1, 0.6, 0.2), "random": (0.5, 0.5, 0.5)}
-CURVE_COLORS = {"transfer": (0.1, 0.6, 0.2), "scratch": (0.9, 0.5, 0.1), "oracle": (0.2, 0.4, 1.0)}
+from stages.push.learner import SelfExtendingLearner
+from stages.push.library_stages import object_of, trials_of
+from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
+from stages.push.simulate import SAMPLE_HZ
+from stages.push.trials import PushTrial
+from stages.push.windows import WINDOW_STEPS
 
 
 def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_visit: int) -> dict:
@@ -202,118 +193,3 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
         rows.append(row)
     write_table(pd.DataFrame(rows), out_dir / "parts" / f"baselines-{object}.parquet", "self_extend_baselines")
     return {"pushes": len(rows)}
-
-
-def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, n_points: int, seed: int) -> dict:
-    """Stage `explore`: per known object, `sessions` sessions that each offer `candidates` pool
-    pushes, pushed by module disagreement and in random order until the context is identified.
-    Writes `tables/self_extend_exploration.parquet` (one row per push made), its summary
-    `tables/self_extend_exploration_summary.parquet` and `figures/self_extend_exploration.png`."""
-    calibration = load_calibration(inputs["calibration"][0])
-    rows = []
-    for path in inputs["judged"]:
-        part = joblib.load(path)
-        names, pushes = part["modules"], part["pushes"]
-        object = pushes[0]["object"]
-        points = load_object(object).sample_points(n_points, np.random.default_rng(seed))
-        rng = np.random.default_rng(seed)
-        for session in range(sessions):
-            offered = rng.choice(len(pushes), size=min(candidates, len(pushes)), replace=False)
-            predictions = [pushes[i]["predictions"] for i in offered]
-            likelihoods = [np.stack([calibration.density(n).log_likelihood(r)
-                                     for n, r in zip(names, pushes[i]["residuals"])]) for i in offered]
-            for policy in ("disagreement", "random"):
-                made = run_session(predictions, likelihoods, names.index(object), points, calibration.temperature,
-                                   policy, np.random.default_rng([seed, session]))
-                rows.extend({"object": object, "session": session, "policy": policy, "candidates": len(offered),
-                             "trial": pushes[offered[r["candidate"]]]["trial"],
-                             **{k: v for k, v in r.items() if k != "candidate"}} for r in made)
-    table = pd.DataFrame(rows)
-    write_table(table, out_dir / "tables" / "self_extend_exploration.parquet", "self_extend_exploration")
-    summary = exploration_summary(table)
-    write_table(summary, out_dir / "tables" / "self_extend_exploration_summary.parquet",
-                "self_extend_exploration_summary")
-    plot_exploration(summary, out_dir / "figures" / "self_extend_exploration.png")
-    return {f"pushes[{r.object}:{r.policy}]": round(float(r.pushes_mean), 2) for r in summary.itertuples()}
-
-
-def exploration_summary(table: pd.DataFrame) -> pd.DataFrame:
-    """Per object and policy: sessions, how many identified the context, and the pushes it took
-    (sessions that never identified it count all the pushes they made)."""
-    last = table.groupby(["object", "policy", "session"], sort=False).last().reset_index()
-    rows = []
-    for (object, policy), group in last.groupby(["object", "policy"], sort=False):
-        rows.append({"object": object, "policy": policy, "sessions": len(group),
-                     "identified": int(group["identified"].sum()), "pushes_mean": float(group["push"].mean()),
-                     "pushes_median": float(group["push"].median()),
-                     "first_push_identified": float((group["identified"] & (group["push"] == 1)).mean())})
-    return pd.DataFrame(rows)
-
-
-def plot_exploration(summary: pd.DataFrame, path: Path) -> None:
-    """Mean pushes to identify each known object's context, by policy."""
-    objects = list(dict.fromkeys(summary["object"]))
-    figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    width = 0.38
-    for k, policy in enumerate(("disagreement", "random")):
-        rows = summary[summary["policy"] == policy].set_index("object").reindex(objects)
-        axis.bar(np.arange(len(objects)) + (k - 0.5) * width, rows["pushes_mean"], width, label=policy,
-                 color=POLICY_COLORS[policy])
-    axis.set_xticks(np.arange(len(objects)), objects)
-    axis.set_ylabel("pushes until identified (mean)")
-    axis.set_title("exploration: pushes chosen by module disagreement vs random")
-    axis.grid(alpha=0.3, axis="y")
-    axis.legend()
-    save_figure(figure, path)
-
-
-def summarise(out_dir: Path, inputs: dict) -> dict:
-    """Stage `self-extend-summary`: the learner's rows joined with the baselines into
-    `tables/self_extend_results.parquet`, `tables/self_extend_summary.parquet` and
-    `figures/self_extend_transfer.png` (error against pushes seen of each new object)."""
-    learner = read_table(inputs["learner"][0], "self_extend_learner")
-    base = pd.concat([read_table(p, "self_extend_baselines") for p in inputs["baselines"]], ignore_index=True)
-    results = learner.merge(base, on="trial", how="left", validate="one_to_one").sort_values("order")
-    write_table(results, out_dir / "tables" / "self_extend_results.parquet", "self_extend_results")
-    summary = results_summary(results)
-    write_table(summary, out_dir / "tables" / "self_extend_summary.parquet", "self_extend_summary")
-    plot_transfer(results[~results["known"]], out_dir / "figures" / "self_extend_transfer.png")
-    return {f"{r.object}": f"modules created {r.modules_created}, E mixture {r.E_av_norm_mixture:.3f} oracle "
-                           f"{r.E_av_norm_oracle:.3f}" for r in summary.itertuples()}
-
-
-def results_summary(results: pd.DataFrame) -> pd.DataFrame:
-    """Per object: pushes, visits, modules created, identification and mean errors."""
-    rows = []
-    for object, group in results.groupby("object", sort=False):
-        known = bool(group["known"].iloc[0])
-        identified_as = group["identified"]
-        rows.append({"object": object, "known": known, "pushes": len(group), "visits": group["visit"].nunique(),
-                     "modules_created": int(group["created"].sum()),
-                     "identified_correctly": float((identified_as == object).mean()) if known else np.nan,
-                     "steps_to_identify_median": float(group["steps_to_identify"].median())
-                     if group["steps_to_identify"].notna().any() else np.nan,
-                     "E_av_norm_mixture": float(group["E_av_norm_mixture"].mean()),
-                     "E_av_norm_oracle": float(group["E_av_norm_oracle"].mean()),
-                     "E_av_norm_scratch": float(group["E_av_norm_scratch"].mean()),
-                     "E_av_norm_transfer": float(group["E_av_norm_transfer"].mean())})
-    return pd.DataFrame(rows)
-
-
-def plot_transfer(results: pd.DataFrame, path: Path) -> None:
-    """E_av^norm against the pushes of the new object seen before, transfer vs scratch (and the
-    oracle for reference), one panel per new object."""
-    objects = list(dict.fromkeys(results["object"]))
-    figure, axes = plt.subplots(1, max(len(objects), 1), figsize=(5.2 * max(len(objects), 1), 4.0), dpi=120,
-                                squeeze=False)
-    for axis, object in zip(axes[0], objects):
-        rows = results[results["object"] == object].sort_values("pushes_seen")
-        for name in ("transfer", "scratch", "oracle"):
-            axis.plot(rows["pushes_seen"], rows[f"E_av_norm_{name}"], marker="o", label=name,
-                      color=CURVE_COLORS[name], linestyle="--" if name == "oracle" else "-")
-        axis.set_xlabel("pushes of the object seen before")
-        axis.set_ylabel("$E_{av}^{norm}$ of the next push")
-        axis.set_title(f"new object: {object}")
-        axis.grid(alpha=0.3)
-        axis.legend()
-    save_figure(figure, path)

@@ -71,6 +71,9 @@ def test_both_exploration_policies_run_on_every_known_object(run):
     assert set(zip(summary["object"], summary["policy"])) == {
         (o, p) for o in ("box", "polyflap") for p in ("disagreement", "random")}
     assert (summary["pushes_mean"] >= 1).all() and (summary["pushes_mean"] <= 2).all()
+    comparison = table(run, "self_extend_exploration_comparison").set_index("object")
+    assert comparison.loc["all", "sessions"] == 2
+    assert comparison[["fewer", "same", "more"]].sum(axis=1).tolist() == comparison["sessions"].tolist()
     for figure in ("self_extend_exploration.png", "self_extend_transfer.png"):
         assert (run / "figures" / figure).stat().st_size > 1000
 

@@ -4,13 +4,14 @@ follows a rule of the context, so what each module should learn is known exactly
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from schemas.errors import InputError
 from stages.common import se3
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature, held_out_likelihoods,
                                   posterior_path, steps_to_identify, visit_thresholds)
-from stages.push.exploration import disagreement, run_session
+from stages.push.exploration import disagreement, policy_comparison, run_session
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
 from stages.push.objects import load_object
@@ -222,3 +223,14 @@ def test_exploration_prefers_pushes_the_modules_disagree_on():
     assert np.mean(random_lengths) > 2.0
     with pytest.raises(ValueError, match="policy"):
         run_session(predictions, likelihoods, 0, points, 1.0, "greedy", np.random.default_rng(0))
+
+
+def test_policy_comparison_counts_sessions_paired():
+    rows = []
+    for session, (chosen, random) in enumerate([(1, 3), (1, 2), (2, 2), (2, 1)]):
+        rows += [{"object": "box", "session": session, "policy": "disagreement", "push": k + 1} for k in range(chosen)]
+        rows += [{"object": "box", "session": session, "policy": "random", "push": k + 1} for k in range(random)]
+    table = policy_comparison(pd.DataFrame(rows)).set_index("object")
+    assert table.loc["box", ["fewer", "same", "more"]].tolist() == [2, 1, 1]
+    assert table.loc["box", "pushes_disagreement"] == 1.5 and table.loc["box", "pushes_random"] == 2.0
+    assert table.loc["all", "sessions"] == 4 and 0.0 < table.loc["all", "p_value"] <= 1.0
