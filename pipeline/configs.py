@@ -32,6 +32,7 @@ from stages.push.mit_push import TIP_RADIUS, parse_name, scan_mit_push
 from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
 from stages.push.plans import FAMILIES, POLYFLAP_FAMILIES
+from stages.push.product_of_experts import DEFAULT_MAXITER, DEFAULT_POPSIZE
 from stages.push.simulate import SAMPLE_HZ
 from stages.push.world import WorldParams
 from stages.track.particle_filter import FilterParams
@@ -216,6 +217,8 @@ class SelfExtendConfig(RecordingSettings):
     candidates: int = 6
     sessions: int = 20
     false_creation_rate: float = 0.02
+    popsize: int = DEFAULT_POPSIZE  # every module's differential evolution: population per dimension,
+    maxiter: int = DEFAULT_MAXITER  # and generations (`stages.push.product_of_experts`)
     batch_size: int = 20
     n_points: int = 100
 
@@ -251,7 +254,8 @@ class SelfExtendConfig(RecordingSettings):
             raise InputError(f"needs a push family for any object, not '{self.family}'", source="config",
                              field="family")
         for key, least in (("pushes_per_visit", 1), ("library_trials", 2), ("validation_trials", 2),
-                           ("pool_trials", 2), ("candidates", 2), ("sessions", 1), ("n_points", 2)):
+                           ("pool_trials", 2), ("candidates", 2), ("sessions", 1), ("n_points", 2), ("popsize", 2),
+                           ("maxiter", 1)):
             if getattr(self, key) < least:
                 raise InputError(f"must be at least {least}", source="config", field=key)
         if self.candidates > self.pool_trials:

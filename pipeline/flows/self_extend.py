@@ -66,10 +66,11 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
     known, new = [names[e] for e in config.known], [names[e] for e in config.new]
     data = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
     radius = config.world.finger_radius
+    params = {"finger_radius": radius, "popsize": config.popsize, "maxiter": config.maxiter}  # every module's
     objects = known + new
     modules = ctx.wait([ctx.submit(f"module[{name}]", fit_module,
                                    {"object": name, "dataset": "library" if name in known else "oracle",
-                                    "finger_radius": radius}, data) for name in objects], label="module")
+                                    "params": params}, data) for name in objects], label="module")
     module_of = {name: output[f"parts/module-{name}.joblib"] for name, output in zip(objects, modules)}
     library = {"library": sorted(ctx.run("module-library", gather_library, {},
                                          {"modules": [module_of[name] for name in known]}).values())}
@@ -85,7 +86,7 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
                           {"judged": validation})
     contexts = {"calibration": [calibration["models/contexts.json"]]}
     visits = visit_ids(config)
-    common = {"finger_radius": radius, "n_points": config.n_points, "seed": config.seed}
+    common = {"params": params, "n_points": config.n_points, "seed": config.seed}
     learner = ctx.submit("self-extend", self_extend,
                          {"visits": visits, "blueprint": FLOW_BLUEPRINTS["push-self-extend"], **common},
                          {**data, **library, **contexts})

@@ -4,7 +4,7 @@ The work plan asks how the mixture learner "should explore an object most effect
 identify a context". A push on which every module predicts the same motion tells nothing about
 which module is right, however well it is executed; one on which they disagree separates them.
 The score of a candidate push is the posterior-weighted spread of the modules' open-loop
-predictions around their mixture, as the mean squared distance of points of the object
+predictions around their mixture, as the root mean square distance of points of the object
 (query by committee; for Gaussian predictions of equal spread it grows with the expected
 information about the context). A session offers a few candidate pushes of one object, pushes
 until the posterior is sure of a module, and counts the pushes; the same candidates are also
@@ -36,11 +36,11 @@ POLICY_COLORS = {"disagreement": (0.1, 0.6, 0.2), "random": (0.5, 0.5, 0.5)}
 
 
 def disagreement(predictions: np.ndarray, weights: np.ndarray, points: np.ndarray) -> float:
-    """Posterior-weighted mean squared point distance [m²] of the modules' predictions of one push
-    from their weighted mixture; predictions (M, T, 4, 4), weights (M,)."""
+    """Posterior-weighted root mean square point distance [m] of the modules' predictions of one
+    push from their weighted mixture; predictions (M, T, 4, 4), weights (M,)."""
     mixture = blend(list(predictions), weights)
     spread = np.stack([metrics.point_errors(p, mixture, points) ** 2 for p in predictions])  # (M, T)
-    return float(np.dot(np.asarray(weights) / np.sum(weights), spread.mean(axis=1)))
+    return float(np.sqrt(np.dot(np.asarray(weights) / np.sum(weights), spread.mean(axis=1))))
 
 
 def run_session(predictions: list[np.ndarray], log_likelihoods: list[np.ndarray], truth: int, points: np.ndarray,

@@ -31,11 +31,11 @@ def object_of(trial: PushTrial) -> str:
     return trial.model.name
 
 
-def fit_module(out_dir: Path, inputs: dict, *, object: str, dataset: str, finger_radius: float) -> dict:
+def fit_module(out_dir: Path, inputs: dict, *, object: str, dataset: str, params: dict) -> dict:
     """Stage `module[OBJECT]`: the object's module, trained on its pushes of `dataset`, kept as
     `parts/module-OBJECT.joblib`."""
     trials = trials_of(inputs, dataset, object)
-    module = train_module(object, trials, {"finger_radius": finger_radius})
+    module = train_module(object, trials, params)
     with AtomicFile(out_dir / "parts" / f"module-{object}.joblib") as out:
         joblib.dump(module, out.file)
     return {"pushes": len(trials)}

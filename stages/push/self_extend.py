@@ -85,7 +85,7 @@ def load_calibration(path: Path) -> Calibration:
     return Calibration.from_json(Path(path).read_text())
 
 
-def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], finger_radius: float, n_points: int,
+def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params: dict, n_points: int,
                 seed: int, blueprint: dict | None = None) -> dict:
     """Stage `self-extend`: the learner meets the sequence pushes visit by visit. Per push it
     predicts (before seeing it) and then observes. Writes `parts/learner.parquet` (one row per
@@ -99,7 +99,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], finger_
     calibration = load_calibration(inputs["calibration"][0])
     known = {m.name for m in modules}
     by_id = {t.trial: t for t in trials_of(inputs, "sequence")}
-    learner = SelfExtendingLearner(modules, calibration, finger_radius, {"finger_radius": finger_radius})
+    learner = SelfExtendingLearner(modules, calibration, params["finger_radius"], params)
     rows, posteriors = [], []
     with Recording(out_dir / "rerun" / "self_extend.rrd", "dexter", "push-self-extend", blueprint=blueprint) as rec:
         order = 0
@@ -160,7 +160,7 @@ def _log_push(rec: Recording, order: int, trial: PushTrial, predicted: np.ndarra
     rec.text("events", text, level="WARN" if decision.created else "INFO")
 
 
-def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int]], finger_radius: float,
+def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int]], params: dict,
               n_points: int, seed: int) -> dict:
     """Stage `baselines[OBJECT]`: on each sequence push of one object, the error of the oracle (the
     module trained on the object's `library` or `oracle` pushes), of a module trained from
@@ -171,7 +171,6 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     library = [m for m in library if m.name != object]  # what a new object's module could transfer from
     by_id = {t.trial: t for t in trials_of(inputs, "sequence", object)}
     ids = [trial_id for visit in visits for trial_id in visit if trial_id in by_id]
-    params = {"finger_radius": finger_radius}
     rows = []
     for seen, trial_id in enumerate(ids):
         trial = by_id[trial_id]

@@ -18,9 +18,9 @@ from pipeline.engine import run_flow
 from schemas.errors import InputError
 from stages.common.rerun_log import summarize_rrd, verify_rrd
 
-TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge]", "pushes_per_visit=2",
+TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge,wedge]", "pushes_per_visit=1",
         "library_trials=4", "validation_trials=2", "pool_trials=2", "candidates=2", "sessions=1", "batch_size=6",
-        "n_points=30"]
+        "n_points=30", "popsize=2", "maxiter=4"]
 
 
 @pytest.fixture(scope="module")
@@ -35,16 +35,15 @@ def table(run, name):
 
 def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
     results = table(run, "self_extend_results")
-    assert results["order"].tolist() == [0, 1, 2, 3]
-    assert results["object"].tolist() == ["box", "box", "wedge", "wedge"]
-    assert results["known"].tolist() == [True, True, False, False]
-    assert results["visit"].tolist() == [0, 0, 1, 1] and results["push_in_visit"].tolist() == [0, 1, 0, 1]
-    assert results["pushes_seen"].tolist() == [0, 1, 0, 1]
+    assert results["order"].tolist() == [0, 1, 2] and results["visit"].tolist() == [0, 1, 2]
+    assert results["object"].tolist() == ["box", "wedge", "wedge"]
+    assert results["known"].tolist() == [True, False, False]
+    assert results["pushes_seen"].tolist() == [0, 0, 1]  # of the same object, over visits
     first = results["pushes_seen"] == 0  # nothing to train scratch or transfer on yet
     assert results.loc[first, ["E_av_norm_scratch", "E_av_norm_transfer"]].isna().all().all()
     assert results.loc[~first, ["E_av_norm_scratch", "E_av_norm_transfer"]].notna().all().all()
     assert results[["E_av_norm_mixture", "E_av_norm_oracle"]].notna().all().all()
-    assert np.allclose(results.loc[results["visit"] == 0, "weight_top"].iloc[0], 0.5)  # uniform at first
+    assert np.allclose(results["weight_top"].iloc[0], 0.5)  # a uniform start over the two modules
     created = int(results["created"].sum())
     assert results["modules"].iloc[-1] == 2 + created
     library = json.loads((run / "models" / "library-final" / "library.json").read_text())["modules"]
@@ -57,7 +56,7 @@ def test_calibration_is_chosen_on_the_validation_pushes(run):
     validation = table(run, "self_extend_validation")
     assert sorted(validation["object"]) == ["box", "box", "polyflap", "polyflap"]
     thresholds = table(run, "self_extend_thresholds")
-    assert set(thresholds["module"]) == {"box", "polyflap", "*"} and set(thresholds["pushes"]) == {1, 2}
+    assert set(thresholds["module"]) == {"box", "polyflap", "*"} and set(thresholds["pushes"]) == {1}
     contexts = json.loads((run / "models" / "contexts.json").read_text())
     assert set(contexts["densities"]) == {"box", "polyflap", "*"} and 0 < contexts["temperature"] <= 1
     assert contexts["rate"] == SelfExtendConfig().false_creation_rate
@@ -83,7 +82,7 @@ def test_rerun_shows_the_posterior_and_every_push(run):
     verify_rrd(path)
     entities = summarize_rrd(path).entity_paths
     assert {"/posterior/box", "/posterior/polyflap", "/events"} <= set(entities)
-    assert any(e.startswith("/world/push_003/") for e in entities)
+    assert any(e.startswith("/world/push_002/") for e in entities)
 
 
 def test_bad_configs_name_the_key():

@@ -19,7 +19,7 @@ from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals
 
 BOX = load_object("box")  # half extents 0.1 x 0.06 x 0.05 m
-STEPS = 3 * WINDOW_STEPS + 1
+STEPS = 2 * WINDOW_STEPS + 1
 # Per step while the finger (moving +x at 2 mm per step) touches: the box's motion, world frame.
 CONTEXTS = {
     "slides": (1.0, 0.0, 0.0),  # moves with the finger
@@ -212,7 +212,7 @@ def test_exploration_prefers_pushes_the_modules_disagree_on():
     apart = still.copy()
     apart[1, :, 0, 3] = 0.05  # module 1 predicts the object 5 cm further
     assert disagreement(still, np.array([0.5, 0.5]), points) == 0.0
-    assert disagreement(apart, np.array([0.5, 0.5]), points) == pytest.approx(0.025**2)
+    assert disagreement(apart, np.array([0.5, 0.5]), points) == pytest.approx(0.025)
     uninformative, telling = np.zeros((2, 3)), np.array([[2.0] * 3, [-2.0] * 3])
     predictions = [still] * 5 + [apart]
     likelihoods = [uninformative] * 5 + [telling]
