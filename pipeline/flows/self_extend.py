@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.configs import SelfExtendConfig
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.run import RunContext
-from dashboards.blueprints import FLOW_BLUEPRINTS
+from stages.push.exploration import explore
 from stages.push.extract import extract_push
+from stages.push.library_stages import fit_module, gather_library, judge_pushes
 from stages.push.object_files import DEFAULT_MASS
 from stages.push.object_registry import register_object
-from stages.push.exploration import explore
-from stages.push.library_stages import fit_module, gather_library, judge_pushes
 from stages.push.self_extend import baselines, calibrate, self_extend
 from stages.push.self_extend_summary import summarise
 
@@ -81,8 +81,8 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
                            {**data, **library}) for name in known]
 
     validation = [path for output in ctx.wait(judge("validation", False), label="judge") for path in output.values()]
-    calibration = ctx.run("calibrate-contexts", calibrate, {"false_creation_rate": config.false_creation_rate,
-                                                   "max_visit": config.pushes_per_visit},
+    calibration = ctx.run("calibrate-contexts", calibrate,
+                          {"false_creation_rate": config.false_creation_rate, "max_visit": config.pushes_per_visit},
                           {"judged": validation})
     contexts = {"calibration": [calibration["models/contexts.json"]]}
     visits = visit_ids(config)
@@ -98,6 +98,7 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
                           {**contexts, "judged": pool})
     learned, *based = ctx.wait([learner, *base], label="self-extend")
     ctx.wait([explored], label="explore")
-    ctx.run("self-extend-summary", summarise, {}, {"learner": [learned["parts/learner.parquet"]],
-                                         "baselines": [path for output in based for path in output.values()]})
+    ctx.run("self-extend-summary", summarise, {},
+            {"learner": [learned["parts/learner.parquet"]],
+             "baselines": [path for output in based for path in output.values()]})
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import joblib
 import numpy as np
 
+from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import read_table
 from stages.push.modules import load_library, save_library, train_module
@@ -20,10 +21,17 @@ from stages.push.windows import window_contact, window_residuals
 
 
 def trials_of(inputs: dict, dataset: str, object: str | None = None) -> list[PushTrial]:
-    """The trials of one data set (and object) of the run's tables, in trial order."""
+    """The trials of one data set (and object) of the run's tables, in trial order.
+
+    Raises:
+        InputError: there are none (recordings of another flow given with `--from`), naming the table.
+    """
     steps_path, trials_path = inputs["push_steps"][0], inputs["trials"][0]
     trials = read_table(trials_path, "trials")
     chosen = trials[(trials["dataset"] == dataset) & ((trials["object"] == object) if object else True)]
+    if chosen.empty:
+        raise InputError(f"no trials of data set '{dataset}'" + (f" with object '{object}'" if object else "")
+                         + " (recordings of push-self-extend are needed)", source=trials_path, field="dataset")
     return load_trials(read_table(steps_path, "push_steps"), chosen, source=str(trials_path))
 
 

@@ -17,6 +17,7 @@ from pipeline.configs import SelfExtendConfig
 from pipeline.engine import run_flow
 from schemas.errors import InputError
 from stages.common.rerun_log import summarize_rrd, verify_rrd
+from stages.push.library_stages import trials_of
 
 TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge,wedge]", "pushes_per_visit=1",
         "library_trials=4", "validation_trials=2", "pool_trials=2", "candidates=2", "sessions=1", "batch_size=6",
@@ -92,3 +93,11 @@ def test_bad_configs_name_the_key():
         with pytest.raises(InputError) as error:
             configlib.resolve(SelfExtendConfig, overrides=overrides).validate()
         assert error.value.field == key, overrides
+
+
+def test_recordings_without_the_flows_data_sets_are_refused_by_name(run):
+    tables = {name: [run / "tables" / f"{name}.parquet"] for name in ("push_steps", "trials")}
+    assert [t.model.name for t in trials_of(tables, "sequence", "wedge")] == ["wedge", "wedge"]
+    with pytest.raises(InputError, match="no trials of data set 'library' with object 'teapot'") as error:
+        trials_of(tables, "library", "teapot")
+    assert error.value.field == "dataset" and "trials.parquet" in error.value.source
