@@ -213,9 +213,9 @@ class SelfExtendConfig(RecordingSettings):
     family: str = "random"
     library_trials: int = 100
     validation_trials: int = 15
-    pool_trials: int = 12
+    pool_trials: int = 30
     candidates: int = 6
-    sessions: int = 20
+    sessions: int = 40
     false_creation_rate: float = 0.02
     popsize: int = DEFAULT_POPSIZE  # every module's differential evolution: population per dimension,
     maxiter: int = DEFAULT_MAXITER  # and generations (`stages.push.product_of_experts`)

@@ -631,8 +631,10 @@ SELF_EXTEND_VALIDATION = table(
         field("steps_to_identify", pa.float64(), "1",
               "steps after which the own module stays the most probable (NaN: not at the end)"),
         field("posterior_true", pa.float64(), "1", "posterior of the own module after the push"),
-        field("novelty", pa.float64(), "1", "most probable module's mean log likelihood per window of contact [nats]"),
+        field("novelty", pa.float64(), "1", "mean log likelihood per window of contact of the plausible module that "
+              "explains the push best [nats] (NaN: no contact)"),
         field("threshold", pa.float64(), "1", "that module's novelty threshold for a one-push visit [nats]"),
+        field("explained_by", pa.string(), "", "that module"),
         field("would_create", pa.bool_(), "", "whether the push alone would make the learner add a module"),
     ],
 )
@@ -650,8 +652,11 @@ SELF_EXTEND_LEARNER = table(
         field("created", pa.bool_(), "", "whether this push made the learner add a module"),
         field("refined", pa.string(), "", "the module the push refined ('' none)"),
         field("novelty", pa.float64(), "1",
-              "most probable module's mean log likelihood per window of contact over the visit so far [nats]"),
-        field("threshold", pa.float64(), "1", "the novelty threshold it was held against [nats] (NaN once created)"),
+              "mean log likelihood per window of contact over the visit so far of the plausible module that "
+              "explains it best [nats] (NaN before contact and once the visit has a module of its own)"),
+        field("threshold", pa.float64(), "1", "that module's novelty threshold [nats]; below it in every plausible "
+              "module, a module is created"),
+        field("explained_by", pa.string(), "", "that module ('' when there was no novelty to judge)"),
         field("modules", pa.int32(), "1", "modules in the library after the push"),
         field("weight_top", pa.float64(), "1", "the largest module weight of the mixture that predicted the push"),
         field("module_before", pa.string(), "", "the module of that weight"),

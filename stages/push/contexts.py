@@ -7,7 +7,8 @@ observed motion over windows of `WINDOW_STEPS` steps: from the observed pose at 
 window, a module predicts open loop along the observed finger path to the window's end, and the
 observed end pose is judged under that module's heavy-tailed density of the residual (each
 module has its own, as precise as the module proved on held-out pushes of its context, so a
-precise module is not judged by an imprecise one's tolerance). Windows rather than
+precise module is not judged by an imprecise one's tolerance); only windows in which the finger
+touches the object count (`contact_evidence`). Windows rather than
 single steps, because one 15 Hz step moves the object by about as much as the tracker's noise
 (`stages.push.noise`), so single steps carry little and correlated evidence, while over a window
 the motion grows and the noise does not. The residual densities, the posterior's temperature
@@ -29,6 +30,7 @@ from stages.push.windows import RESIDUALS, WINDOW_STEPS
 DEGREES_OF_FREEDOM = 4  # of the Student-t residual density: model errors are heavy-tailed
 TEMPERATURES = tuple(np.geomspace(0.02, 1.0, 21))
 POOLED = "*"  # the calibration's entry for modules it has no held-out pushes of (created ones)
+PLAUSIBLE = 1e-3  # modules less probable than this neither predict in a mixture nor explain a visit
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,22 @@ def posterior_path(log_likelihoods: np.ndarray, log_prior: np.ndarray | None = N
     return np.exp(log_posterior - logsumexp(log_posterior, axis=0)).T
 
 
+def contact_evidence(log_likelihoods: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """(M, W) window log likelihoods with the windows without contact set to 0, no evidence.
+
+    Without contact the object mostly rests and every module predicts it resting; judged under
+    densities of different spread, such a window would still favour the module of the tightest
+    density, for no reason the push gives."""
+    return np.where(np.asarray(contact, dtype=bool)[None, :], np.asarray(log_likelihoods, dtype=float), 0.0)
+
+
+def closest_explanation(means: np.ndarray, thresholds: np.ndarray, posterior: np.ndarray) -> int:
+    """Index of the plausible module (posterior at least `PLAUSIBLE`) whose mean log likelihood
+    per window of contact is the most above its novelty threshold; when even it is below, no
+    module explains the pushes. Arguments (M,) each."""
+    return int(np.argmax(np.where(np.asarray(posterior) >= PLAUSIBLE, np.asarray(means) - thresholds, -np.inf)))
+
+
 def fit_temperature(log_likelihoods: list[np.ndarray], truths: list[int],
                     temperatures=TEMPERATURES) -> tuple[float, np.ndarray]:
     """The temperature whose end-of-push posteriors give the true module the highest mean log
@@ -90,7 +108,7 @@ def fit_temperature(log_likelihoods: list[np.ndarray], truths: list[int],
 def steps_to_identify(posterior: np.ndarray, truth: int) -> int | None:
     """Steps into a push after which the true module stays the most probable (None: it is not at
     the end); posterior as `posterior_path` gives it, one row per window boundary."""
-    correct = posterior.argmax(axis=1) == truth
+    correct = posterior[:, truth] > np.delete(posterior, truth, axis=1).max(axis=1)  # a tie is not identified
     if not correct[-1]:
         return None
     wrong = np.nonzero(~correct)[0]

@@ -27,7 +27,7 @@ from scipy.stats import binomtest  # noqa: E402
 from stages.common import metrics  # noqa: E402
 from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import write_table  # noqa: E402
-from stages.push.contexts import Calibration, posterior_path  # noqa: E402
+from stages.push.contexts import Calibration, contact_evidence, posterior_path  # noqa: E402
 from stages.push.learner import blend  # noqa: E402
 from stages.push.objects import load_object  # noqa: E402
 
@@ -49,8 +49,8 @@ def run_session(predictions: list[np.ndarray], log_likelihoods: list[np.ndarray]
 
     Args:
         predictions: per candidate push, (M, T, 4, 4) each module's open-loop prediction.
-        log_likelihoods: per candidate push, (M, W) each module's window log likelihoods, which
-            the session sees only once the push is made.
+        log_likelihoods: per candidate push, (M, W) each module's window evidence
+            (`contact_evidence`), which the session sees only once the push is made.
         truth: index of the object's own module.
         points: points in the object frame for the disagreement.
         policy: "disagreement" (most disagreement first) or "random".
@@ -97,8 +97,9 @@ def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, n_po
         for session in range(sessions):
             offered = rng.choice(len(pushes), size=min(candidates, len(pushes)), replace=False)
             predictions = [pushes[i]["predictions"] for i in offered]
-            likelihoods = [np.stack([calibration.density(n).log_likelihood(r)
-                                     for n, r in zip(names, pushes[i]["residuals"])]) for i in offered]
+            likelihoods = [contact_evidence(np.stack([calibration.density(n).log_likelihood(r)
+                                                      for n, r in zip(names, pushes[i]["residuals"])]),
+                                            pushes[i]["contact"]) for i in offered]
             for policy in ("disagreement", "random"):
                 made = run_session(predictions, likelihoods, names.index(object), points, calibration.temperature,
                                    policy, np.random.default_rng([seed, session]))

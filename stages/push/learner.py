@@ -5,11 +5,17 @@ it, not which. Before each push it predicts with the modules weighted by the vis
 after it, the posterior follows the push's evidence (`stages.push.contexts`). When the motion of
 the visit's pushes is unlikely under every module, a module is created for the visit from what
 transfers (`stages.push.modules.transferred_module`) and every later push of the visit refines
-it. "Unlikely under every module" is judged on the module that explains the visit best, the most
-probable one: if even it explains the visit's windows of contact worse than it explains held-out
-pushes of its own context (its mean log likelihood per window below its threshold, chosen on
-those pushes), no module fits. Otherwise the most probable module is refined with the push when it
-is confident enough, so a known context grows rather than being duplicated.
+it. A module explains the visit when its mean log likelihood per window of contact over the
+visit is at least its threshold, the level its own context's held-out pushes fall below only at
+the chosen false creation rate. No module fits when none of the modules the mixture predicts
+with (those of posterior at least `contexts.PLAUSIBLE`) explains the visit. Judging every plausible
+module, not only the most probable one, keeps a context from being duplicated when another
+module briefly leads the posterior: the visit is new only if its own module, whichever it is,
+rejects it too, which its threshold makes as rare as the chosen false creation rate. Otherwise the
+most probable module is refined with the push when the learner is confident of it and it
+explains the visit itself, so a known context grows rather than being duplicated, and a module
+that leads the posterior only because the visit's own module is imprecise (a created one of few
+pushes) is not refined with another context's pushes.
 """
 
 from __future__ import annotations
@@ -19,14 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from stages.push.contexts import Calibration, posterior_path
+from stages.push.contexts import PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path
 from stages.push.modules import Module, transferred_module
 from stages.push.trials import PushTrial
 from stages.push.windows import window_contact, window_residuals
 
 REFINE_CONFIDENCE = 0.9  # a push refines the most probable module only when it is at least this sure
 CREATED_PRIOR = 0.999  # the visit's belief in the module just created for it
-MIN_WEIGHT = 1e-3  # modules less probable than this are left out of a mixture prediction
 MIN_HELD_OUT = 3  # pushes a created module is judged on before it is calibrated on its own
 
 
@@ -40,9 +45,11 @@ class Decision:
         identified: the most probable module after the push, or the module created for it.
         created: whether this push made the learner add a module.
         refined: the module the push refined, if any.
-        novelty: the most probable module's mean log likelihood per window of contact over the
-            visit so far [nats], NaN before any contact.
-        threshold: the novelty threshold it was held against.
+        novelty: the mean log likelihood per window of contact over the visit so far [nats] of
+            the plausible module that explains it best (most above its threshold), NaN before any
+            contact and once the visit has a module of its own.
+        threshold: that module's novelty threshold.
+        explained_by: that module's name ("" when there is no novelty to judge).
     """
 
     modules: tuple[str, ...]
@@ -52,6 +59,7 @@ class Decision:
     refined: str | None
     novelty: float
     threshold: float
+    explained_by: str = ""
 
 
 def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
@@ -106,7 +114,7 @@ class SelfExtendingLearner:
     def predict(self, trial: PushTrial) -> np.ndarray:
         """(T, 4, 4) the push predicted open loop by the posterior-weighted modules."""
         weights = self.weights()
-        used = np.nonzero(weights >= MIN_WEIGHT)[0]
+        used = np.nonzero(weights >= PLAUSIBLE)[0]
         trajectories = [self.modules[i].predictor.predict_trajectory(trial.model, trial.T_world_object[0],
                                                                      trial.finger) for i in used]
         return trajectories[0] if len(used) == 1 else blend(trajectories, weights[used])
@@ -122,31 +130,37 @@ class SelfExtendingLearner:
         leave the library as it is."""
         names = self.names
         L, residuals = self.log_likelihoods(trial)
-        posterior = posterior_path(L, self.log_prior, self.calibration.temperature)
+        contact = window_contact(trial, self.finger_radius)
+        posterior = posterior_path(contact_evidence(L, contact), self.log_prior, self.calibration.temperature)
         self.log_prior = np.log(np.maximum(posterior[-1], 1e-300))
         self.visit_trials.append(trial)
         best = int(np.argmax(posterior[-1]))
-        contact = window_contact(trial, self.finger_radius)
         novelty = threshold = np.nan
+        explained_by = ""
+        best_explains = True  # nothing contradicts the most probable module before any contact
         if self.visit_module is not None:  # a push the visit's new module has not learned from yet
             self._held_out.setdefault(self.visit_module, []).append((residuals[names.index(self.visit_module)], contact))
-        else:  # does any module explain this visit well enough?
+        else:  # does any plausible module explain this visit well enough?
             self.visit_windows.append(L[:, contact])
-            windows = np.concatenate([w[best] for w in self.visit_windows])  # same modules all visit long
-            novelty = float(windows.mean()) if len(windows) else np.nan
-            threshold = self.calibration.threshold(names[best], len(self.visit_trials))
+            windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
+            if windows.shape[1]:
+                means = windows.mean(axis=1)
+                thresholds = np.array([self.calibration.threshold(n, len(self.visit_trials)) for n in names])
+                closest = closest_explanation(means, thresholds, posterior[-1])
+                novelty, threshold, explained_by = float(means[closest]), float(thresholds[closest]), names[closest]
+                best_explains = bool(means[best] >= thresholds[best])
         refined = None
         created = bool(novelty < threshold)
         if created:
             identified = self._create()
         else:
             identified = self.visit_module or names[best]
-            if self.visit_module is not None or posterior[-1][best] >= REFINE_CONFIDENCE:
+            if self.visit_module is not None or (posterior[-1][best] >= REFINE_CONFIDENCE and best_explains):
                 refined = identified
                 index = self.names.index(refined)
                 self.modules[index] = self.modules[index].refined(trial)
         self._calibrate_created()
-        return Decision(names, posterior, identified, created, refined, novelty, threshold)
+        return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by)
 
     def _calibrate_created(self) -> None:
         """A created module gets its own density and thresholds once it has been judged on

@@ -22,8 +22,9 @@ from stages.common import metrics, se3
 from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import write_table
 from stages.common.rerun_log import Recording
-from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature,
-                                  held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_explanation, contact_evidence,
+                                  fit_temperature, held_out_likelihoods, posterior_path, steps_to_identify,
+                                  visit_thresholds)
 from stages.push.learner import SelfExtendingLearner
 from stages.push.library_stages import object_of, trials_of
 from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
@@ -53,7 +54,8 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
     for m in own:
         for i, L in zip(own[m], held_out_likelihoods([pushes[i]["residuals"][m] for i in own[m]])):
             likelihoods[i][m] = L
-    temperature, _ = fit_temperature(likelihoods, truths)
+    evidence = [contact_evidence(L, p["contact"]) for L, p in zip(likelihoods, pushes)]
+    temperature, _ = fit_temperature(evidence, truths)
     thresholds = {name: visit_thresholds([likelihoods[i][m][pushes[i]["contact"]] for i in own[m]], max_visit,
                                          false_creation_rate) for m, name in enumerate(names)}
     pooled = held_out_likelihoods([p["residuals"][t] for p, t in zip(pushes, truths)])
@@ -61,15 +63,18 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
                                           false_creation_rate)
     calibration = Calibration(densities, thresholds, temperature, false_creation_rate)
     rows = []
-    for L, p, truth in zip(likelihoods, pushes, truths):
-        posterior = posterior_path(L, temperature=temperature)
+    for L, E, p, truth in zip(likelihoods, evidence, pushes, truths):
+        posterior = posterior_path(E, temperature=temperature)
         best = int(posterior[-1].argmax())
-        novelty = float(L[best, p["contact"]].mean()) if p["contact"].any() else np.nan
-        rows.append({"object": p["object"], "trial": p["trial"], "identified": names[best],
-                     "correct": best == truth, "steps_to_identify": steps_to_identify(posterior, truth),
-                     "posterior_true": float(posterior[-1][truth]), "novelty": novelty,
-                     "threshold": calibration.threshold(names[best], 1),
-                     "would_create": bool(novelty < calibration.threshold(names[best], 1))})
+        row = {"object": p["object"], "trial": p["trial"], "identified": names[best], "correct": best == truth,
+               "steps_to_identify": steps_to_identify(posterior, truth), "posterior_true": float(posterior[-1][truth]),
+               "novelty": np.nan, "threshold": np.nan, "explained_by": "", "would_create": False}
+        if p["contact"].any():
+            means, limits = L[:, p["contact"]].mean(axis=1), np.array([calibration.threshold(n, 1) for n in names])
+            closest = closest_explanation(means, limits, posterior[-1])
+            row.update(novelty=float(means[closest]), threshold=float(limits[closest]), explained_by=names[closest],
+                       would_create=bool(means[closest] < limits[closest]))
+        rows.append(row)
     write_table(pd.DataFrame(rows), out_dir / "tables" / "self_extend_validation.parquet", "self_extend_validation")
     write_table(pd.DataFrame([{"module": name, "pushes": k + 1, "threshold": t} for name, values in thresholds.items()
                               for k, t in enumerate(values)]),
@@ -117,6 +122,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                              "object": truth, "known": truth in known, "identified": decision.identified,
                              "created": decision.created, "refined": decision.refined or "",
                              "novelty": decision.novelty, "threshold": decision.threshold,
+                             "explained_by": decision.explained_by,
                              "modules": len(learner.modules),
                              "weight_top": max(weights_before.values()),
                              "module_before": max(weights_before, key=weights_before.get),

@@ -88,7 +88,7 @@ def test_rerun_shows_the_posterior_and_every_push(run):
 
 def test_bad_configs_name_the_key():
     for overrides, key in ((["sequence=[box,teapot]"], "sequence"), (["known=[box]"], "known"),
-                           (['new=["nowhere/teapot.obj"]'], "new"), (["candidates=20"], "candidates"),
+                           (['new=["nowhere/teapot.obj"]'], "new"), (["candidates=40"], "candidates"),
                            (["family=inside"], "family")):
         with pytest.raises(InputError) as error:
             configlib.resolve(SelfExtendConfig, overrides=overrides).validate()

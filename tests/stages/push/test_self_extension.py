@@ -9,8 +9,8 @@ import pytest
 
 from schemas.errors import InputError
 from stages.common import se3
-from stages.push.contexts import (POOLED, Calibration, ResidualDensity, fit_temperature, held_out_likelihoods,
-                                  posterior_path, steps_to_identify, visit_thresholds)
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
+                                  held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
 from stages.push.exploration import disagreement, policy_comparison, run_session
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
@@ -86,6 +86,15 @@ def test_posterior_follows_the_evidence_window_by_window():
     assert cooler[2, 1] == pytest.approx(1.0 / (1.0 + np.exp(-1.0)))
     prior = posterior_path(L, log_prior=np.log([0.99, 0.01]))
     assert prior[0, 0] == pytest.approx(0.99)
+    assert steps_to_identify(posterior_path(np.zeros((2, 2))), 0) is None  # a tie identifies nothing
+
+
+def test_windows_without_contact_are_no_evidence():
+    L = np.array([[1.0, 9.0, 2.0], [3.0, -9.0, 1.0]])
+    masked = contact_evidence(L, np.array([True, False, True]))
+    assert np.array_equal(masked, [[1.0, 0.0, 2.0], [3.0, 0.0, 1.0]])
+    path = posterior_path(masked)
+    assert np.allclose(path[1], path[2])  # the posterior stays through the window without contact
 
 
 def test_temperature_is_chosen_by_held_out_calibration():
@@ -139,7 +148,7 @@ def test_two_different_synthetic_contexts_are_told_apart(library, calibration, p
         for trial in pushes[context][8:10]:
             L = np.stack([calibration.density(m.name).log_likelihood(window_residuals(m.predictor, trial))
                           for m in library])
-            path = posterior_path(L, temperature=calibration.temperature)
+            path = posterior_path(contact_evidence(L, window_contact(trial, 0.01)), temperature=calibration.temperature)
             assert path[-1].argmax() == truth and path[-1][truth] > 0.9
             assert steps_to_identify(path, truth) is not None
 
@@ -160,6 +169,22 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     learner.new_visit()
     again = learner.observe(pushes["veers"][4])  # the new context, met again, is known now
     assert not again.created and again.identified == "new-1"
+
+
+def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_the_module_rejecting_it(
+        library, calibration, pushes):
+    # "slides" leads the posterior but rejects every visit; "turns", still plausible, accepts any.
+    judged = Calibration(calibration.densities, {**calibration.thresholds, "slides": (1e9, 1e9), "turns": (-1e9, -1e9)},
+                         temperature=1e-4, rate=calibration.rate)
+    learner = SelfExtendingLearner(library, judged)
+    learner.log_prior = np.log([0.95, 0.05])  # confident of "slides" before the push, nearly unmoved by it
+    decision = learner.observe(pushes["slides"][8])
+    assert not decision.created and decision.explained_by == "turns" and decision.threshold == -1e9
+    assert decision.identified == "slides" and decision.refined is None and len(learner.modules[0].trials) == 4
+    learner = SelfExtendingLearner(library, judged)
+    learner.log_prior = np.log([1 - 1e-5, 1e-5])  # "turns" all but ruled out: nothing plausible explains it
+    decision = learner.observe(pushes["slides"][8])
+    assert decision.created and decision.explained_by == "slides" and learner.names[-1] == "new-1"
 
 
 def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
