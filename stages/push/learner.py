@@ -138,9 +138,7 @@ class SelfExtendingLearner:
         novelty = threshold = np.nan
         explained_by = ""
         best_explains = True  # nothing contradicts the most probable module before any contact
-        if self.visit_module is not None:  # a push the visit's new module has not learned from yet
-            self._held_out.setdefault(self.visit_module, []).append((residuals[names.index(self.visit_module)], contact))
-        else:  # does any plausible module explain this visit well enough?
+        if self.visit_module is None:  # does any plausible module explain this visit well enough?
             self.visit_windows.append(L[:, contact])
             windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
             if windows.shape[1]:
@@ -158,19 +156,21 @@ class SelfExtendingLearner:
             if self.visit_module is not None or (posterior[-1][best] >= REFINE_CONFIDENCE and best_explains):
                 refined = identified
                 index = self.names.index(refined)
+                if self.modules[index].origin == "created":  # judged on a push it has not learned from
+                    self._held_out.setdefault(refined, []).append((residuals[names.index(refined)], contact))
+                    self._calibrate(refined)
                 self.modules[index] = self.modules[index].refined(trial)
-        self._calibrate_created()
         return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by)
 
-    def _calibrate_created(self) -> None:
+    def _calibrate(self, created: str) -> None:
         """A created module gets its own density and thresholds once it has been judged on
-        `MIN_HELD_OUT` pushes it had not learned from; until then it is judged by the pooled ones.
-        A module of few pushes predicts less precisely than a trained one, and holding it to the
-        trained modules' standard would duplicate its context at the next visit."""
-        held_out = self._held_out.get(self.visit_module, [])
+        `MIN_HELD_OUT` pushes it had not learned from (in any visit), and they follow it as it is
+        judged on more; until then it is judged by the pooled ones. A module of few pushes predicts
+        less precisely than a trained one, and holding it to the trained modules' standard would
+        duplicate its context at the next visit."""
+        held_out = self._held_out[created]
         if len(held_out) >= MIN_HELD_OUT:
-            self.calibration = self.calibration.calibrated(self.visit_module, [r for r, _ in held_out],
-                                                           [c for _, c in held_out])
+            self.calibration = self.calibration.calibrated(created, [r for r, _ in held_out], [c for _, c in held_out])
 
     def _create(self) -> str:
         """Add a module for the visit, learned from its pushes so far; the visit now believes in it."""

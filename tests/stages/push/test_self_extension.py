@@ -167,8 +167,10 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
         assert not decision.created and decision.identified == "turns"
     assert len(learner.modules) == 3 and len(learner.modules[1].trials) > 4  # refined, not duplicated
     learner.new_visit()
+    density = learner.calibration.densities["new-1"]
     again = learner.observe(pushes["veers"][4])  # the new context, met again, is known now
-    assert not again.created and again.identified == "new-1"
+    assert not again.created and again.identified == "new-1" == again.refined
+    assert learner.calibration.densities["new-1"] != density  # judged on one more push it had not learned from
 
 
 def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_the_module_rejecting_it(
