@@ -125,6 +125,8 @@ class ExpertPredictor(PushPredictor):
             learned_from = samples if name == "global" else samples + transferred
             X = np.concatenate([s[name][0] for s in learned_from])
             Y = np.concatenate([s[name][1] for s in learned_from])
+            if len(Y) == 0:  # a shape expert of pushes that never touch the object: the others predict
+                continue
             self.experts_[name] = ConditionalKDE(
                 x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=MOTION_BANDWIDTH,
                 n_neighbours=self.n_neighbours, prior_distance=self.prior_distance).fit(X, Y)

@@ -211,6 +211,16 @@ def test_transferred_module_learns_local_experts_from_the_library(library, pushe
     assert len(new.predictor.experts_["global"].Y_) == len(scratch.predictor.experts_["global"].Y_)
 
 
+def test_a_module_of_pushes_that_never_touch_leaves_the_shape_expert_out(pushes):
+    untouched = pushes["slides"][0]
+    finger = untouched.finger + [0.0, 0.5, 0.0]  # passing half a metre beside the box
+    still = np.repeat(untouched.T_world_object[:1], len(finger), axis=0)
+    module = train_module("scratch", [PushTrial(1, BOX, still, finger, still)])
+    assert set(module.predictor.experts_) == {"global", "local"}
+    predicted = module.predictor.predict_trajectory(BOX, still[0], finger)
+    assert np.allclose(predicted[:, :3, 3], still[:, :3, 3], atol=0.01)  # learned: untouched, it rests
+
+
 def test_library_saves_and_loads(tmp_path, library, pushes):
     save_library(library, tmp_path / "library")
     loaded = load_library(tmp_path / "library")
