@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     parser = _parser()
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         return args.handler(args)
     except InputError as error:
@@ -32,6 +34,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("dexter: interrupted; finished stages are cached and will not be redone", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum, frame) -> None:
+    """SIGTERM, as a batch scheduler ends a job, stops a run as Ctrl-C does: its stages and its
+    Prefect server shut down, and the stages that finished stay cached."""
+    raise KeyboardInterrupt
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -1,5 +1,9 @@
+import os
+import signal
+
 import pytest
 
+from pipeline import cli
 from pipeline.cli import main
 from pipeline.flows import FLOWS
 from stages.common.rerun_log import Recording
@@ -10,6 +14,15 @@ def test_flows_lists_every_flow_with_its_help(capsys):
     lines = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in lines] == sorted(FLOWS)
     assert all(len(line.split()) > 3 for line in lines)
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(capsys, monkeypatch):
+    # A batch scheduler ends a job with SIGTERM; the run must stop cleanly, not be killed mid-write.
+    monkeypatch.setattr(cli, "_flows", lambda args: os.kill(os.getpid(), signal.SIGTERM) or 0)
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["flows"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is before  # the caller's handler is back
 
 
 @pytest.mark.parametrize("verb", ["flows", "run", "report", "view", "serve", "bench"])
