@@ -11,7 +11,9 @@ the chosen false creation rate. No module fits when none of the modules the mixt
 with (those of posterior at least `contexts.PLAUSIBLE`) explains the visit. Judging every plausible
 module, not only the most probable one, keeps a context from being duplicated when another
 module briefly leads the posterior: the visit is new only if its own module, whichever it is,
-rejects it too, which its threshold makes as rare as the chosen false creation rate. Otherwise the
+rejects it too, which its threshold makes as rare as the chosen false creation rate. The price:
+a plausible module of loose threshold (an imprecise one, or a created one judged on few pushes)
+explains almost any visit, so creation waits until the posterior rules it out. Otherwise the
 most probable module is refined with the push when the learner is confident of it and it
 explains the visit itself, so a known context grows rather than being duplicated, and a module
 that leads the posterior only because the visit's own module is imprecise (a created one of few
