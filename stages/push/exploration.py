@@ -93,13 +93,14 @@ def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, n_po
         names, pushes = part["modules"], part["pushes"]
         object = pushes[0]["object"]
         points = load_object(object).sample_points(n_points, np.random.default_rng(seed))
+        evidence = [contact_evidence(np.stack([calibration.density(n).log_likelihood(r)
+                                               for n, r in zip(names, push["residuals"])]), push["contact"])
+                    for push in pushes]
         rng = np.random.default_rng(seed)
         for session in range(sessions):
             offered = rng.choice(len(pushes), size=min(candidates, len(pushes)), replace=False)
             predictions = [pushes[i]["predictions"] for i in offered]
-            likelihoods = [contact_evidence(np.stack([calibration.density(n).log_likelihood(r)
-                                                      for n, r in zip(names, pushes[i]["residuals"])]),
-                                            pushes[i]["contact"]) for i in offered]
+            likelihoods = [evidence[i] for i in offered]
             for policy in ("disagreement", "random"):
                 made = run_session(predictions, likelihoods, names.index(object), points, calibration.temperature,
                                    policy, np.random.default_rng([seed, session]))
