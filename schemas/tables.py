@@ -730,7 +730,8 @@ SELF_EXTEND_EXPLORATION = table(
         field("candidates", pa.int32(), "1", "candidate pushes the session offered"),
         field("trial", pa.int32(), "", "the push made"),
         field("push", pa.int32(), "1", "pushes made so far"),
-        field("score", pa.float64(), "m", "the push's disagreement score when chosen (RMS spread of the modules)"),
+        field("score", pa.float64(), "nats", "the push's disagreement score when chosen (posterior-weighted "
+              "log likelihood the modules would lose on each other's predictions)"),
         field("posterior_true", pa.float64(), "1", "the own module's posterior after it"),
         field("identified", pa.bool_(), "", "whether the context counts as identified after it"),
     ],

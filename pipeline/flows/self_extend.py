@@ -94,7 +94,7 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
                        {**data, **library, "oracle": [module_of[name]]}) for name in dict.fromkeys(config.sequence)]
     pool = [path for output in ctx.wait(judge("pool", True), label="judge") for path in output.values()]
     explored = ctx.submit("explore", explore, {"sessions": config.sessions, "candidates": config.candidates,
-                                               "n_points": config.n_points, "seed": config.seed},
+                                               "seed": config.seed},
                           {**contexts, "judged": pool})
     learned, *based = ctx.wait([learner, *base], label="self-extend")
     ctx.wait([explored], label="explore")

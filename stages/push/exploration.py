@@ -3,12 +3,16 @@
 The work plan asks how the mixture learner "should explore an object most effectively so as to
 identify a context". A push on which every module predicts the same motion tells nothing about
 which module is right, however well it is executed; one on which they disagree separates them.
-The score of a candidate push is the posterior-weighted spread of the modules' open-loop
-predictions around their mixture, as the root mean square distance of points of the object
-(query by committee; for Gaussian predictions of equal spread it grows with the expected
-information about the context). A session offers a few candidate pushes of one object, pushes
-until the posterior is sure of a module, and counts the pushes; the same candidates are also
-tried in random order.
+The disagreement is measured in the units the evidence is: if module m's open-loop prediction of
+a candidate push came true, each other module j would be judged on the difference of their
+predicted motions over each window, under j's own residual density, and lose log likelihood by
+it (`divergences`). The score is that loss averaged over pairs of modules weighted by the
+posterior: the expected log Bayes factor the push would give against the wrong modules, which is
+the expected information about the context for Gaussian predictions. (A score in metres of the
+objects' points instead, tried first, prefers the long slides of a push over a toppling that
+moves the points less but that no module but the cylinder's can explain.) A session offers a
+few candidate pushes of one object, pushes until the posterior is sure of a module, and counts
+the pushes; the same candidates are also tried in random order.
 """
 
 from __future__ import annotations
@@ -24,35 +28,56 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy.stats import binomtest  # noqa: E402
 
-from stages.common import metrics  # noqa: E402
 from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import write_table  # noqa: E402
-from stages.push.contexts import Calibration, contact_evidence, posterior_path  # noqa: E402
-from stages.push.learner import blend  # noqa: E402
-from stages.push.objects import load_object  # noqa: E402
+from stages.push.contexts import Calibration, ResidualDensity, contact_evidence, posterior_path  # noqa: E402
+from stages.push.windows import RESIDUALS, WINDOW_STEPS, pose_residuals, window_starts  # noqa: E402
 
 IDENTIFIED = 0.9  # a context is identified when its module is the most probable with at least this
 POLICY_COLORS = {"disagreement": (0.1, 0.6, 0.2), "random": (0.5, 0.5, 0.5)}
 
 
-def disagreement(predictions: np.ndarray, weights: np.ndarray, points: np.ndarray) -> float:
-    """Posterior-weighted root mean square point distance [m] of the modules' predictions of one
-    push from their weighted mixture; predictions (M, T, 4, 4), weights (M,)."""
-    mixture = blend(list(predictions), weights)
-    spread = np.stack([metrics.point_errors(p, mixture, points) ** 2 for p in predictions])  # (M, T)
-    return float(np.sqrt(np.dot(np.asarray(weights) / np.sum(weights), spread.mean(axis=1))))
+def window_motions(poses: np.ndarray) -> np.ndarray:
+    """(W, 4, 4) the motion over each window of a (T, 4, 4) pose path: the displacement of the
+    object's origin and its rotation in the world frame, so that two paths' motions compare as
+    their ends would from one start (`pose_residuals`)."""
+    poses = np.asarray(poses)
+    starts = window_starts(len(poses))
+    start, end = poses[starts], poses[starts + WINDOW_STEPS]
+    motions = np.repeat(np.eye(4)[None], len(starts), axis=0)
+    motions[:, :3, :3] = end[:, :3, :3] @ np.swapaxes(start[:, :3, :3], -1, -2)
+    motions[:, :3, 3] = end[:, :3, 3] - start[:, :3, 3]
+    return motions
 
 
-def run_session(predictions: list[np.ndarray], log_likelihoods: list[np.ndarray], truth: int, points: np.ndarray,
-                temperature: float, policy: str, rng: np.random.Generator) -> list[dict]:
+def divergences(predictions: np.ndarray, densities: list[ResidualDensity]) -> np.ndarray:
+    """(M, M) log likelihood [nats] module j would lose over the push if module m's prediction came
+    true (row m, column j): the window residuals of j's predicted motion against m's, judged
+    under j's density against a residual of zero. Predictions (M, T, 4, 4), open loop."""
+    motions = [window_motions(p) for p in predictions]
+    loss = np.zeros((len(predictions), len(predictions)))
+    for j, density in enumerate(densities):
+        best = density.log_likelihood(np.zeros(len(RESIDUALS)))
+        for m, motion in enumerate(motions):
+            loss[m, j] = np.sum(best - density.log_likelihood(pose_residuals(motion, motions[j])))
+    return loss
+
+
+def disagreement(divergence: np.ndarray, weights: np.ndarray) -> float:
+    """Posterior-weighted mean of the (M, M) `divergences` of a push over pairs of modules [nats]."""
+    weights = np.asarray(weights) / np.sum(weights)
+    return float(weights @ divergence @ weights)
+
+
+def run_session(divergence: list[np.ndarray], log_likelihoods: list[np.ndarray], truth: int, temperature: float,
+                policy: str, rng: np.random.Generator) -> list[dict]:
     """Push one object until its module is identified or the candidates run out.
 
     Args:
-        predictions: per candidate push, (M, T, 4, 4) each module's open-loop prediction.
+        divergence: per candidate push, its (M, M) `divergences`.
         log_likelihoods: per candidate push, (M, W) each module's window evidence
             (`contact_evidence`), which the session sees only once the push is made.
         truth: index of the object's own module.
-        points: points in the object frame for the disagreement.
         policy: "disagreement" (most disagreement first) or "random".
 
     Returns:
@@ -63,11 +88,11 @@ def run_session(predictions: list[np.ndarray], log_likelihoods: list[np.ndarray]
         raise ValueError(f"policy must be 'disagreement' or 'random', got '{policy}'")
     n_modules = len(log_likelihoods[0])
     log_prior = np.full(n_modules, -np.log(n_modules))
-    left = list(range(len(predictions)))
+    left = list(range(len(divergence)))
     rows = []
     while left:
         weights = np.exp(log_prior)
-        scores = [disagreement(predictions[c], weights, points) for c in left]
+        scores = [disagreement(divergence[c], weights) for c in left]
         pick = int(np.argmax(scores)) if policy == "disagreement" else int(rng.integers(len(left)))
         chosen = left.pop(pick)
         posterior = posterior_path(log_likelihoods[chosen], log_prior, temperature)[-1]
@@ -80,7 +105,7 @@ def run_session(predictions: list[np.ndarray], log_likelihoods: list[np.ndarray]
     return rows
 
 
-def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, n_points: int, seed: int) -> dict:
+def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, seed: int) -> dict:
     """Stage `explore`: per known object, `sessions` sessions that each offer `candidates` pool
     pushes, pushed by module disagreement and in random order until the context is identified.
     Writes `tables/self_extend_exploration.parquet` (one row per push made), its summary
@@ -92,18 +117,17 @@ def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, n_po
         part = joblib.load(path)
         names, pushes = part["modules"], part["pushes"]
         object = pushes[0]["object"]
-        points = load_object(object).sample_points(n_points, np.random.default_rng(seed))
-        evidence = [contact_evidence(np.stack([calibration.density(n).log_likelihood(r)
-                                               for n, r in zip(names, push["residuals"])]), push["contact"])
-                    for push in pushes]
+        densities = [calibration.density(name) for name in names]
+        evidence = [contact_evidence(np.stack([d.log_likelihood(r) for d, r in zip(densities, push["residuals"])]),
+                                     push["contact"]) for push in pushes]
+        divergence = [divergences(push["predictions"], densities) for push in pushes]
         rng = np.random.default_rng(seed)
         for session in range(sessions):
             offered = rng.choice(len(pushes), size=min(candidates, len(pushes)), replace=False)
-            predictions = [pushes[i]["predictions"] for i in offered]
-            likelihoods = [evidence[i] for i in offered]
             for policy in ("disagreement", "random"):
-                made = run_session(predictions, likelihoods, names.index(object), points, calibration.temperature,
-                                   policy, np.random.default_rng([seed, session]))
+                made = run_session([divergence[i] for i in offered], [evidence[i] for i in offered],
+                                   names.index(object), calibration.temperature, policy,
+                                   np.random.default_rng([seed, session]))
                 rows.extend({"object": object, "session": session, "policy": policy, "candidates": len(offered),
                              "trial": pushes[offered[r["candidate"]]]["trial"],
                              **{k: v for k, v in r.items() if k != "candidate"}} for r in made)

@@ -19,9 +19,18 @@ WINDOW_STEPS = 15  # one second at 15 Hz
 RESIDUALS = ("dx", "dy", "dz", "rx", "ry", "rz")  # m and rotation vector, rad
 
 
-def window_starts(trial: PushTrial) -> np.ndarray:
-    """First steps of the windows a push is judged over (the last, partial window dropped)."""
-    return np.arange(0, len(trial.finger) - WINDOW_STEPS, WINDOW_STEPS)
+def window_starts(steps: int) -> np.ndarray:
+    """First steps of the windows a push of `steps` steps is judged over (the last, partial window
+    dropped)."""
+    return np.arange(0, steps - WINDOW_STEPS, WINDOW_STEPS)
+
+
+def pose_residuals(observed: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    """(..., 6) observed minus predicted pose: position (m), rotation vector (rad); poses (..., 4, 4)."""
+    observed, predicted = np.asarray(observed), np.asarray(predicted)
+    rotation = observed[..., :3, :3] @ np.swapaxes(predicted[..., :3, :3], -1, -2)
+    rotvec = Rotation.from_matrix(rotation.reshape(-1, 3, 3)).as_rotvec().reshape(*rotation.shape[:-2], 3)
+    return np.concatenate([observed[..., :3, 3] - predicted[..., :3, 3], rotvec], axis=-1)
 
 
 def window_residuals(predictor: PushPredictor, trial: PushTrial) -> np.ndarray:
@@ -33,19 +42,18 @@ def window_residuals(predictor: PushPredictor, trial: PushTrial) -> np.ndarray:
     T, finger = trial.T_world_object, trial.finger
     yaw = frames.push_yaw(finger)
     predictor._rng = np.random.default_rng(getattr(predictor, "random_state", 0))
-    residuals = []
-    for start in window_starts(trial):
+    starts = window_starts(len(finger))
+    predicted = []
+    for start in starts:
         pose = T[start]
         for t in range(start, start + WINDOW_STEPS):
             pose = predictor.predict_step(trial.model, pose, finger[t], finger[t + 1], yaw)
-        observed = T[start + WINDOW_STEPS]
-        rotation = Rotation.from_matrix(observed[:3, :3] @ pose[:3, :3].T).as_rotvec()
-        residuals.append(np.r_[observed[:3, 3] - pose[:3, 3], rotation])
-    return np.asarray(residuals).reshape(-1, len(RESIDUALS))
+        predicted.append(pose)
+    return pose_residuals(T[starts + WINDOW_STEPS], np.reshape(predicted, (-1, 4, 4)))
 
 
 def window_contact(trial: PushTrial, finger_radius: float) -> np.ndarray:
     """(W,) whether the finger touches the object (observed) anywhere in each window."""
     T, finger = trial.T_world_object, trial.finger
     _, gap = frames.contact_frames(trial.model, T[:-1], finger[:-1], finger_radius)
-    return np.array([np.any(gap[s:s + WINDOW_STEPS] <= CONTACT_GAP) for s in window_starts(trial)], dtype=bool)
+    return np.array([np.any(gap[s:s + WINDOW_STEPS] <= CONTACT_GAP) for s in window_starts(len(finger))], dtype=bool)

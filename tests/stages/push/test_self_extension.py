@@ -6,12 +6,13 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.spatial.transform import Rotation
 
 from schemas.errors import InputError
 from stages.common import se3
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
                                   held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
-from stages.push.exploration import disagreement, policy_comparison, run_session
+from stages.push.exploration import disagreement, divergences, policy_comparison, run_session
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
 from stages.push.objects import load_object
@@ -243,23 +244,35 @@ def test_blend_of_poses():
     assert np.allclose(half[:, 0, 3], 0.1) and np.allclose(se3.to_euler6(half)[:, 2], 0.2)
 
 
-def test_exploration_prefers_pushes_the_modules_disagree_on():
-    points = np.array([[0.05, 0.0, 0.0], [-0.05, 0.0, 0.0]])
-    still = np.repeat(np.eye(4)[None, None], 2, axis=0).repeat(4, axis=1)  # (M, T, 4, 4): both modules agree
+def test_disagreement_is_the_log_likelihood_lost_on_each_others_predictions():
+    density = ResidualDensity((0.01, 0.01, 0.01, 0.1, 0.1, 0.1))
+    still = np.repeat(np.eye(4)[None, None], 2, axis=0).repeat(16, axis=1)  # (M, T, 4, 4): one window, agreed
     apart = still.copy()
-    apart[1, :, 0, 3] = 0.05  # module 1 predicts the object 5 cm further
-    assert disagreement(still, np.array([0.5, 0.5]), points) == 0.0
-    assert disagreement(apart, np.array([0.5, 0.5]), points) == pytest.approx(0.025)
+    apart[1, :, 0, 3] = np.linspace(0.0, 0.02, 16)  # module 1 predicts the object pushed 2 cm along x
+    assert np.array_equal(divergences(still, [density, density]), np.zeros((2, 2)))
+    loss = density.log_likelihood(np.zeros(6)) - density.log_likelihood(np.array([0.02, 0, 0, 0, 0, 0]))
+    assert np.allclose(divergences(apart, [density, density]), [[0.0, loss], [loss, 0.0]])
+    assert disagreement(divergences(apart, [density, density]), np.array([0.5, 0.5])) == pytest.approx(loss / 2)
+    assert disagreement(divergences(apart, [density, density]), np.array([1.0, 0.0])) == 0.0  # sure already
+    turned = still.copy()
+    turned[1, 15, :3, :3] = Rotation.from_rotvec([0.0, 0.0, 0.2]).as_matrix()  # a turn, not a slide
+    loose = ResidualDensity((0.01, 0.01, 0.01, 1.0, 1.0, 1.0))
+    tight = divergences(turned, [density, density])[0, 1]
+    assert tight > divergences(turned, [density, loose])[0, 1] > 0.0  # judged in the judging module's units
+
+
+def test_exploration_prefers_pushes_the_modules_disagree_on():
+    agreed, apart = np.zeros((2, 2)), np.array([[0.0, 5.0], [5.0, 0.0]])
     uninformative, telling = np.zeros((2, 3)), np.array([[2.0] * 3, [-2.0] * 3])
-    predictions = [still] * 5 + [apart]
+    divergence = [agreed] * 5 + [apart]
     likelihoods = [uninformative] * 5 + [telling]
-    chosen = run_session(predictions, likelihoods, 0, points, 1.0, "disagreement", np.random.default_rng(0))
+    chosen = run_session(divergence, likelihoods, 0, 1.0, "disagreement", np.random.default_rng(0))
     assert len(chosen) == 1 and chosen[0]["identified"] and chosen[0]["candidate"] == 5
-    random_lengths = [len(run_session(predictions, likelihoods, 0, points, 1.0, "random", np.random.default_rng(s)))
+    random_lengths = [len(run_session(divergence, likelihoods, 0, 1.0, "random", np.random.default_rng(s)))
                       for s in range(20)]
     assert np.mean(random_lengths) > 2.0
     with pytest.raises(ValueError, match="policy"):
-        run_session(predictions, likelihoods, 0, points, 1.0, "greedy", np.random.default_rng(0))
+        run_session(divergence, likelihoods, 0, 1.0, "greedy", np.random.default_rng(0))
 
 
 def test_policy_comparison_counts_sessions_paired():
