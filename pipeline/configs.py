@@ -113,7 +113,8 @@ class DemoConfig(PushRecordingConfig):
     self_extend: bool = True  # also a small `push-self-extend` (the `self_extension` section)
     self_extension: SelfExtendConfig = field(default_factory=lambda: SelfExtendConfig(
         known=("box", "polyflap"), new=("datasets/objects/wedge.obj",), sequence=("box", "wedge", "polyflap"),
-        pushes_per_visit=2, library_trials=10, validation_trials=3, pool_trials=3, candidates=2, sessions=3,
+        pushes_per_visit=2, library_trials=10, validation_trials=3, held_out_trials=3, pool_trials=3, candidates=2,
+        sessions=3,
         batch_size=4))
 
     def validate(self) -> None:
@@ -201,7 +202,9 @@ class SelfExtendConfig(RecordingSettings):
 
     Each known object's module learns from `library_trials` pushes; as many pushes of each new
     object train its oracle. `validation_trials` held-out pushes per known object choose the
-    calibration, with novelty thresholds at the `false_creation_rate` quantile. Exploration runs
+    calibration, with novelty thresholds at the `false_creation_rate` quantile. Transfer and
+    learning from scratch are judged on `held_out_trials` further pushes of each new object, after
+    1 … `pushes_per_visit` of its sequence pushes. Exploration runs
     `sessions` sessions per known object, each offering `candidates` of its `pool_trials` pushes.
     """
 
@@ -213,6 +216,7 @@ class SelfExtendConfig(RecordingSettings):
     family: str = "random"
     library_trials: int = 100
     validation_trials: int = 15
+    held_out_trials: int = 10
     pool_trials: int = 30
     candidates: int = 6
     sessions: int = 40
@@ -254,8 +258,8 @@ class SelfExtendConfig(RecordingSettings):
             raise InputError(f"needs a push family for any object, not '{self.family}'", source="config",
                              field="family")
         for key, least in (("pushes_per_visit", 1), ("library_trials", 2), ("validation_trials", 2),
-                           ("pool_trials", 2), ("candidates", 2), ("sessions", 1), ("n_points", 2), ("popsize", 2),
-                           ("maxiter", 1)):
+                           ("held_out_trials", 1), ("pool_trials", 2), ("candidates", 2), ("sessions", 1),
+                           ("n_points", 2), ("popsize", 2), ("maxiter", 1)):
             if getattr(self, key) < least:
                 raise InputError(f"must be at least {least}", source="config", field=key)
         if self.candidates > self.pool_trials:

@@ -15,7 +15,8 @@ from stages.push.self_extend import baselines, calibrate, self_extend
 from stages.push.self_extend_summary import summarise
 
 # First trial id of each data set, so that no two pushes of the run share one (nor a seed).
-FIRST_IDS = {"library": 0, "oracle": 1_000_000, "validation": 2_000_000, "pool": 3_000_000, "sequence": 4_000_000}
+FIRST_IDS = {"library": 0, "oracle": 1_000_000, "validation": 2_000_000, "pool": 3_000_000, "sequence": 4_000_000,
+             "held_out": 5_000_000}
 PER_OBJECT = 10_000
 
 
@@ -34,7 +35,9 @@ def dataset_parts(config: SelfExtendConfig, known: list[str], new: list[str]) ->
 
     return [*block("library", known, config.library_trials), *block("oracle", new, config.library_trials),
             *block("validation", known, config.validation_trials), *block("pool", known, config.pool_trials),
-            *[DatasetPart("sequence", name, config.family, ids) for name, ids in zip(config.sequence, visit_ids(config))]]
+            *[DatasetPart("sequence", name, config.family, ids)
+              for name, ids in zip(config.sequence, visit_ids(config))],
+            *block("held_out", new, config.held_out_trials)]
 
 
 def register_meshes(config: SelfExtendConfig) -> None:
@@ -90,8 +93,10 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
     learner = ctx.submit("self-extend", self_extend,
                          {"visits": visits, "blueprint": FLOW_BLUEPRINTS["push-self-extend"], **common},
                          {**data, **library, **contexts})
-    base = [ctx.submit(f"baselines[{name}]", baselines, {"object": name, "visits": visits, **common},
-                       {**data, **library, "oracle": [module_of[name]]}) for name in dict.fromkeys(config.sequence)]
+    base = [ctx.submit(f"baselines[{name}]", baselines,
+                       {"object": name, "visits": visits, "curve_pushes": config.pushes_per_visit if name in new else 0,
+                        **common}, {**data, **library, **contexts, "oracle": [module_of[name]]})
+            for name in dict.fromkeys(config.sequence)]
     pool = [path for output in ctx.wait(judge("pool", True), label="judge") for path in output.values()]
     explored = ctx.submit("explore", explore, {"sessions": config.sessions, "candidates": config.candidates,
                                                "seed": config.seed},
@@ -100,5 +105,6 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
     ctx.wait([explored], label="explore")
     ctx.run("self-extend-summary", summarise, {},
             {"learner": [learned["parts/learner.parquet"]],
-             "baselines": [path for output in based for path in output.values()]})
+             "baselines": [path for output in based for key, path in output.items() if "/baselines-" in key],
+             "transfer": [path for output in based for key, path in output.items() if "/transfer-" in key]})
 

@@ -4,9 +4,10 @@ Objects arrive one visit at a time: the robot is told that a new object has been
 it, not which. Before each push it predicts with the modules weighted by the visit's posterior;
 after it, the posterior follows the push's evidence (`stages.push.contexts`). When the motion of
 the visit's pushes is unlikely under every module, a module is created for the visit from what
-transfers (`stages.push.modules.transferred_module`) and every later push of the visit refines
-it. A module explains the visit when its mean log likelihood per window of contact over the
-visit is at least its threshold, the level its own context's held-out pushes fall below only at
+transfers from the modules still plausible then, those whose predictions came nearest
+(`stages.push.modules.transferred_module`), and every later push of the visit refines it. A
+module explains the visit when its mean log likelihood per window of contact over the visit is
+at least its threshold, the level its own context's held-out pushes fall below only at
 the chosen false creation rate. No module fits when none of the modules the mixture predicts
 with (those of posterior at least `contexts.PLAUSIBLE`) explains the visit. Judging every plausible
 module, not only the most probable one, keeps a context from being duplicated when another
@@ -52,6 +53,7 @@ class Decision:
             contact and once the visit has a module of its own.
         threshold: that module's novelty threshold.
         explained_by: that module's name ("" when there is no novelty to judge).
+        created_from: the modules a module created on this push transferred from, comma separated.
     """
 
     modules: tuple[str, ...]
@@ -62,6 +64,7 @@ class Decision:
     novelty: float
     threshold: float
     explained_by: str = ""
+    created_from: str = ""
 
 
 def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
@@ -152,7 +155,7 @@ class SelfExtendingLearner:
         refined = None
         created = bool(novelty < threshold)
         if created:
-            identified = self._create()
+            identified = self._create(posterior[-1])
         else:
             identified = self.visit_module or names[best]
             if self.visit_module is not None or (posterior[-1][best] >= REFINE_CONFIDENCE and best_explains):
@@ -162,7 +165,8 @@ class SelfExtendingLearner:
                     self._held_out.setdefault(refined, []).append((residuals[names.index(refined)], contact))
                     self._calibrate(refined)
                 self.modules[index] = self.modules[index].refined(trial)
-        return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by)
+        created_from = ",".join(self.modules[-1].sources) if created else ""
+        return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from)
 
     def _calibrate(self, created: str) -> None:
         """A created module gets its own density and thresholds once it has been judged on
@@ -174,11 +178,13 @@ class SelfExtendingLearner:
         if len(held_out) >= MIN_HELD_OUT:
             self.calibration = self.calibration.calibrated(created, [r for r, _ in held_out], [c for _, c in held_out])
 
-    def _create(self) -> str:
-        """Add a module for the visit, learned from its pushes so far; the visit now believes in it."""
+    def _create(self, posterior: np.ndarray) -> str:
+        """Add a module for the visit, learned from its pushes so far and transferring from the
+        modules plausible under the visit's `posterior`; the visit now believes in it."""
         self.created += 1
         name = f"new-{self.created}"
-        self.modules.append(transferred_module(name, self.visit_trials, self.modules, self.params))
+        sources = [m for m, p in zip(self.modules, posterior) if p >= PLAUSIBLE]
+        self.modules.append(transferred_module(name, self.visit_trials, sources, self.params))
         self.visit_module = name
         rest = (1.0 - CREATED_PRIOR) / max(len(self.modules) - 1, 1)
         prior = np.full(len(self.modules), rest)

@@ -3,10 +3,13 @@
 Each module is a product-of-experts predictor (#4's `multi_expert`) with the pushes it learned
 from, so that it can be refined by refitting when a new push of its context arrives (a
 conditional KDE learns by keeping its samples). A new module starts from what transfers between
-objects: its local contact and shape experts learn from the pushes of every module the library
-had when it was made, its global expert only from the new object's own pushes, which are the part
-that is one object's motion. The library is kept in a run folder as one joblib file per module
-and an index, written atomically.
+objects: its local contact and shape experts also learn from the pushes of the modules it is
+initialised from, its global expert only from the new object's own pushes, which are the part
+that is one object's motion. Which modules those are is the learner's choice: the ones the
+mixture found plausible for the new object's pushes, since contacts transfer only between
+objects that move alike (a cylinder's rolling contacts mislead a flat-faced wedge's module).
+The library is kept in a run folder as one joblib file per module and an index, written
+atomically.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ class Module:
         transfer: the pushes of other contexts its local and shape experts also learned from
             (empty for a module trained on a known object).
         origin: "trained" (the library's start) or "created" (added by the learner).
+        sources: the names of the modules whose pushes are `transfer`.
     """
 
     name: str
@@ -43,12 +47,13 @@ class Module:
     trials: list[PushTrial]
     transfer: list[PushTrial] = field(default_factory=list)
     origin: str = "trained"
+    sources: tuple[str, ...] = ()
 
     def refined(self, trial: PushTrial) -> "Module":
         """The module refitted with one more push of its context."""
         trials = [*self.trials, trial]
         return Module(self.name, fit_predictor(trials, self.transfer, self.predictor.get_params()), trials,
-                      self.transfer, self.origin)
+                      self.transfer, self.origin, self.sources)
 
 
 def fit_predictor(trials: list[PushTrial], transfer: list[PushTrial] = (), params: dict | None = None
@@ -64,12 +69,15 @@ def train_module(name: str, trials: list[PushTrial], params: dict | None = None)
     return Module(name, fit_predictor(trials, (), params), list(trials))
 
 
-def transferred_module(name: str, trials: list[PushTrial], library: list[Module], params: dict | None = None
+def transferred_module(name: str, trials: list[PushTrial], sources: list[Module], params: dict | None = None
                        ) -> Module:
     """A new context's module: global expert from its own pushes, local and shape experts also
-    from every push of the library's modules (their own, not what they transferred in turn)."""
-    transfer = [trial for module in library for trial in module.trials]
-    return Module(name, fit_predictor(trials, transfer, params), list(trials), transfer, "created")
+    from every push of the `sources` modules (their own, not what they transferred in turn)."""
+    if not sources:
+        raise ValueError(f"module '{name}' needs at least one module to transfer from")
+    transfer = [trial for module in sources for trial in module.trials]
+    return Module(name, fit_predictor(trials, transfer, params), list(trials), transfer, "created",
+                  tuple(m.name for m in sources))
 
 
 def save_library(modules: list[Module], folder: Path) -> list[Path]:
@@ -80,7 +88,8 @@ def save_library(modules: list[Module], folder: Path) -> list[Path]:
         with AtomicFile(path) as out:
             joblib.dump(module, out.file)
         paths.append(path)
-    index = {"modules": [{"name": m.name, "origin": m.origin, "pushes": len(m.trials)} for m in modules]}
+    index = {"modules": [{"name": m.name, "origin": m.origin, "pushes": len(m.trials),
+                          "transferred_from": list(m.sources)} for m in modules]}
     with AtomicFile(folder / INDEX) as out:
         out.file.write(json.dumps(index, indent=2).encode())
     return paths

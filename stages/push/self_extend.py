@@ -6,12 +6,14 @@ Data sets of the run (the `dataset` column of the trials): `library` (pushes eac
 object's module learns from), `oracle` (as many pushes of each new object, for the module the
 library would have had if it knew it), `validation` (held-out pushes of the known objects that
 the residual density, the posterior's temperature and the novelty threshold are chosen on),
-`pool` (held-out candidate pushes of the known objects for exploration) and `sequence` (the
-pushes the learner meets, visit by visit, in trial order).
+`pool` (held-out candidate pushes of the known objects for exploration), `sequence` (the
+pushes the learner meets, visit by visit, in trial order) and `held_out` (pushes of each new
+object that transfer and learning from scratch are judged on).
 """
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
 
 import joblib
@@ -22,15 +24,15 @@ from stages.common import metrics, se3
 from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import write_table
 from stages.common.rerun_log import Recording
-from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_explanation, contact_evidence,
-                                  fit_temperature, held_out_likelihoods, posterior_path, steps_to_identify,
-                                  visit_thresholds)
+from stages.push.contexts import (PLAUSIBLE, POOLED, Calibration, ResidualDensity, closest_explanation,
+                                  contact_evidence, fit_temperature, held_out_likelihoods, posterior_path,
+                                  steps_to_identify, visit_thresholds)
 from stages.push.learner import SelfExtendingLearner
 from stages.push.library_stages import object_of, trials_of
 from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
 from stages.push.simulate import SAMPLE_HZ
 from stages.push.trials import PushTrial
-from stages.push.windows import WINDOW_STEPS
+from stages.push.windows import WINDOW_STEPS, window_contact
 
 
 def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_visit: int) -> dict:
@@ -122,7 +124,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                              "object": truth, "known": truth in known, "identified": decision.identified,
                              "created": decision.created, "refined": decision.refined or "",
                              "novelty": decision.novelty, "threshold": decision.threshold,
-                             "explained_by": decision.explained_by,
+                             "explained_by": decision.explained_by, "created_from": decision.created_from,
                              "modules": len(learner.modules),
                              "weight_top": max(weights_before.values()),
                              "module_before": max(weights_before, key=weights_before.get),
@@ -167,34 +169,65 @@ def _log_push(rec: Recording, order: int, trial: PushTrial, predicted: np.ndarra
 
 
 def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int]], params: dict,
-              n_points: int, seed: int) -> dict:
+              n_points: int, seed: int, curve_pushes: int = 0) -> dict:
     """Stage `baselines[OBJECT]`: on each sequence push of one object, the error of the oracle (the
     module trained on the object's `library` or `oracle` pushes), of a module trained from
-    scratch on the object's earlier sequence pushes, and of a module initialised by transfer from
-    the library and trained on the same pushes. Writes `parts/baselines-OBJECT.parquet`."""
+    scratch on the object's earlier sequence pushes, and of a module initialised by transfer and
+    trained on the same pushes. Transfer is from the library modules plausible under the
+    posterior over the earlier pushes, as the learner's choice is. Writes
+    `parts/baselines-OBJECT.parquet`; with `curve_pushes`, also the errors on the object's
+    `held_out` pushes of scratch and transfer after 1 … `curve_pushes` sequence pushes,
+    `parts/transfer-OBJECT.parquet`, a curve one push's error is too noisy to give."""
     oracle: Module = joblib.load(inputs["oracle"][0])
     library = load_library(inputs["library"][0].parent)
     library = [m for m in library if m.name != object]  # what a new object's module could transfer from
+    judge = SelfExtendingLearner(library, load_calibration(inputs["calibration"][0]), params["finger_radius"])
     by_id = {t.trial: t for t in trials_of(inputs, "sequence", object)}
     ids = [trial_id for visit in visits for trial_id in visit if trial_id in by_id]
+    evidence = [contact_evidence(judge.log_likelihoods(by_id[i])[0], window_contact(by_id[i], judge.finger_radius))
+                for i in ids]
+
+    @cache
+    def learned_from(seen: int) -> dict[str, Module]:
+        """Scratch and transfer modules of the first `seen` pushes."""
+        earlier = [by_id[i] for i in ids[:seen]]
+        posterior = posterior_path(np.concatenate(evidence[:seen], axis=1), temperature=judge.calibration.temperature)
+        sources = [m for m, p in zip(library, posterior[-1]) if p >= PLAUSIBLE]
+        return {"scratch": train_module("scratch", earlier, params),
+                "transfer": transferred_module("transfer", earlier, sources, params)}
+
     rows = []
     for seen, trial_id in enumerate(ids):
-        trial = by_id[trial_id]
-        earlier = [by_id[i] for i in ids[:seen]]
-        cloud = trial.model.sample_points(n_points, np.random.default_rng(seed))
-        row = {"trial": trial_id, "pushes_seen": seen}
-        candidates = {"oracle": oracle}
-        if earlier:
-            candidates["scratch"] = train_module("scratch", earlier, params)
-            candidates["transfer"] = transferred_module("transfer", earlier, library, params)
+        candidates = {"oracle": oracle, **(learned_from(seen) if seen else {})}
+        row = {"trial": trial_id, "pushes_seen": seen,
+               "transfer_from": ",".join(candidates["transfer"].sources) if seen else ""}
         for name in ("oracle", "scratch", "transfer"):
-            if name in candidates:
-                predicted = candidates[name].predictor.predict_trajectory(trial.model, trial.T_world_object[0],
-                                                                          trial.finger)
-                row[f"E_av_norm_{name}"] = metrics.trajectory_errors(predicted, trial.T_world_object_true,
-                                                                     cloud)["E_av_norm"]
-            else:
-                row[f"E_av_norm_{name}"] = np.nan
+            row[f"E_av_norm_{name}"] = (trajectory_error(candidates[name], by_id[trial_id], n_points, seed)
+                                        if name in candidates else np.nan)
         rows.append(row)
     write_table(pd.DataFrame(rows), out_dir / "parts" / f"baselines-{object}.parquet", "self_extend_baselines")
-    return {"pushes": len(rows)}
+    if not curve_pushes:
+        return {"pushes": len(rows)}
+    held_out = trials_of(inputs, "held_out", object)
+    oracle_errors = [trajectory_error(oracle, trial, n_points, seed) for trial in held_out]
+    curve = []
+    for seen in range(1, min(curve_pushes, len(ids)) + 1):
+        models = learned_from(seen)
+        errors_of = {"oracle": oracle_errors, **{name: [trajectory_error(module, trial, n_points, seed)
+                                                        for trial in held_out] for name, module in models.items()}}
+        for name, errors in errors_of.items():
+            curve.append({"object": object, "pushes_seen": seen, "model": name, "held_out": len(errors),
+                          "E_av_norm_mean": float(np.mean(errors)), "E_av_norm_median": float(np.median(errors)),
+                          "E_av_norm_sem": float(np.std(errors, ddof=1) / np.sqrt(len(errors))) if len(errors) > 1
+                          else np.nan,
+                          "transfer_from": ",".join(models["transfer"].sources)})
+    write_table(pd.DataFrame(curve), out_dir / "parts" / f"transfer-{object}.parquet", "self_extend_transfer")
+    return {"pushes": len(rows), **{f"{r['model']}@{r['pushes_seen']}": round(r["E_av_norm_mean"], 3)
+                                    for r in curve if r["model"] != "oracle"}}
+
+
+def trajectory_error(module: Module, trial: PushTrial, n_points: int, seed: int) -> float:
+    """E_av^norm of a module's open-loop prediction of one push."""
+    predicted = module.predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
+    cloud = trial.model.sample_points(n_points, np.random.default_rng(seed))
+    return metrics.trajectory_errors(predicted, trial.T_world_object_true, cloud)["E_av_norm"]

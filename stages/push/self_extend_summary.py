@@ -1,5 +1,6 @@
 """Stage `self-extend-summary` of `push-self-extend`: the learner's rows and the baselines in one
-table per push and one per object, and the figure of transfer against learning from scratch."""
+table per push and one per object, and the figure of transfer against learning from scratch on
+each new object's held-out pushes."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from schemas.tables import table_schema  # noqa: E402
 from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 
@@ -20,15 +22,20 @@ CURVE_COLORS = {"transfer": (0.1, 0.6, 0.2), "scratch": (0.9, 0.5, 0.1), "oracle
 
 def summarise(out_dir: Path, inputs: dict) -> dict:
     """Stage `self-extend-summary`: the learner's rows joined with the baselines into
-    `tables/self_extend_results.parquet`, `tables/self_extend_summary.parquet` and
-    `figures/self_extend_transfer.png` (error against pushes seen of each new object)."""
+    `tables/self_extend_results.parquet` and `tables/self_extend_summary.parquet`; the new
+    objects' transfer curves into `tables/self_extend_transfer.parquet` and
+    `figures/self_extend_transfer.png` (error on held-out pushes against pushes learned from)."""
     learner = read_table(inputs["learner"][0], "self_extend_learner")
     base = pd.concat([read_table(p, "self_extend_baselines") for p in inputs["baselines"]], ignore_index=True)
     results = learner.merge(base, on="trial", how="left", validate="one_to_one").sort_values("order")
     write_table(results, out_dir / "tables" / "self_extend_results.parquet", "self_extend_results")
     summary = results_summary(results)
     write_table(summary, out_dir / "tables" / "self_extend_summary.parquet", "self_extend_summary")
-    plot_transfer(results[~results["known"]], out_dir / "figures" / "self_extend_transfer.png")
+    curves = [read_table(p, "self_extend_transfer") for p in inputs.get("transfer", [])]
+    curve = (pd.concat(curves, ignore_index=True) if curves
+             else pd.DataFrame({name: [] for name in table_schema("self_extend_transfer").names}))
+    write_table(curve, out_dir / "tables" / "self_extend_transfer.parquet", "self_extend_transfer")
+    plot_transfer(curve, out_dir / "figures" / "self_extend_transfer.png")
     return {f"{r.object}": f"modules created {r.modules_created}, E mixture {r.E_av_norm_mixture:.3f} oracle "
                            f"{r.E_av_norm_oracle:.3f}" for r in summary.itertuples()}
 
@@ -51,20 +58,24 @@ def results_summary(results: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def plot_transfer(results: pd.DataFrame, path: Path) -> None:
-    """E_av^norm against the pushes of the new object seen before, transfer vs scratch (and the
-    oracle for reference), one panel per new object."""
-    objects = list(dict.fromkeys(results["object"]))
-    figure, axes = plt.subplots(1, max(len(objects), 1), figsize=(5.2 * max(len(objects), 1), 4.0), dpi=120,
-                                squeeze=False)
+def plot_transfer(curve: pd.DataFrame, path: Path) -> None:
+    """Mean E_av^norm on the held-out pushes (± one standard error) against the pushes learned
+    from, transfer vs scratch (and the oracle for reference), one panel per new object."""
+    objects = list(dict.fromkeys(curve["object"])) or ["(no new objects)"]
+    figure, axes = plt.subplots(1, len(objects), figsize=(5.2 * len(objects), 4.0), dpi=120, squeeze=False)
     for axis, object in zip(axes[0], objects):
-        rows = results[results["object"] == object].sort_values("pushes_seen")
         for name in ("transfer", "scratch", "oracle"):
-            axis.plot(rows["pushes_seen"], rows[f"E_av_norm_{name}"], marker="o", label=name,
-                      color=CURVE_COLORS[name], linestyle="--" if name == "oracle" else "-")
-        axis.set_xlabel("pushes of the object seen before")
-        axis.set_ylabel("$E_{av}^{norm}$ of the next push")
-        axis.set_title(f"new object: {object}")
+            rows = curve[(curve["object"] == object) & (curve["model"] == name)].sort_values("pushes_seen")
+            if rows.empty:
+                continue
+            axis.errorbar(rows["pushes_seen"], rows["E_av_norm_mean"], yerr=rows["E_av_norm_sem"], marker="o",
+                          capsize=3, label=name, color=CURVE_COLORS[name], linestyle="--" if name == "oracle" else "-")
+        held_out = curve.loc[curve["object"] == object, "held_out"]
+        axis.set_xlabel("pushes of the object learned from")
+        axis.set_ylabel("$E_{av}^{norm}$, mean over held-out pushes")
+        axis.set_title(f"new object: {object}"
+                       + (f" ({int(held_out.iloc[0])} held-out pushes)" if len(held_out) else ""))
         axis.grid(alpha=0.3)
-        axis.legend()
+        if axis.has_data():
+            axis.legend()
     save_figure(figure, path)

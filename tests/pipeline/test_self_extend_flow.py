@@ -20,7 +20,7 @@ from stages.common.rerun_log import summarize_rrd, verify_rrd
 from stages.push.library_stages import trials_of
 
 TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge,wedge]", "pushes_per_visit=1",
-        "library_trials=4", "validation_trials=2", "pool_trials=2", "candidates=2", "sessions=1", "batch_size=6",
+        "library_trials=4", "validation_trials=2", "held_out_trials=1", "pool_trials=2", "candidates=2", "sessions=1", "batch_size=6",
         "n_points=30", "popsize=2", "maxiter=4"]
 
 
@@ -51,6 +51,17 @@ def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
     assert [m["name"] for m in library][:2] == ["box", "polyflap"]
     assert [m["origin"] for m in library] == ["trained"] * 2 + ["created"] * created
     assert sum(m["pushes"] for m in library) >= 2 * 4  # refined pushes are added, never dropped
+    assert results.loc[~first, "transfer_from"].str.len().gt(0).all()
+    assert set(",".join(results.loc[~first, "transfer_from"]).split(",")) <= {"box", "polyflap"}
+
+
+def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(run):
+    curve = table(run, "self_extend_transfer")
+    assert set(curve["object"]) == {"wedge"} and curve["pushes_seen"].tolist() == [1, 1, 1]  # one push a visit
+    assert sorted(curve["model"]) == ["oracle", "scratch", "transfer"] and (curve["held_out"] == 1).all()
+    assert curve["E_av_norm_mean"].notna().all() and curve["E_av_norm_sem"].isna().all()  # one held-out push
+    trials = table(run, "trials")
+    assert (trials.loc[trials["dataset"] == "held_out", "object"] == "wedge").sum() == 1
 
 
 def test_calibration_is_chosen_on_the_validation_pushes(run):
@@ -88,6 +99,7 @@ def test_rerun_shows_the_posterior_and_every_push(run):
 
 def test_bad_configs_name_the_key():
     for overrides, key in ((["sequence=[box,teapot]"], "sequence"), (["known=[box]"], "known"),
+                           (["held_out_trials=0"], "held_out_trials"),
                            (['new=["nowhere/teapot.obj"]'], "new"), (["candidates=40"], "candidates"),
                            (["family=inside"], "family")):
         with pytest.raises(InputError) as error:

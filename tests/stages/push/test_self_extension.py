@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from schemas.errors import InputError
 from stages.common import se3
-from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
+from stages.push.contexts import (PLAUSIBLE, POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
                                   held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
 from stages.push.exploration import disagreement, divergences, policy_comparison, run_session
 from stages.push.learner import SelfExtendingLearner, blend
@@ -158,6 +158,8 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     learner = SelfExtendingLearner(library, calibration)
     decisions = [learner.observe(trial) for trial in pushes["veers"][:4]]
     assert decisions[0].created and decisions[0].novelty < decisions[0].threshold
+    plausible = tuple(n for n, p in zip(decisions[0].modules, decisions[0].posterior[-1]) if p >= PLAUSIBLE)
+    assert plausible and learner.modules[-1].sources == plausible == tuple(decisions[0].created_from.split(","))
     assert not any(d.created for d in decisions[1:])
     assert all(d.identified == "new-1" == d.refined for d in decisions[1:])
     assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 4
@@ -188,6 +190,7 @@ def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_th
     learner.log_prior = np.log([1 - 1e-5, 1e-5])  # "turns" all but ruled out: nothing plausible explains it
     decision = learner.observe(pushes["slides"][8])
     assert decision.created and decision.explained_by == "slides" and learner.names[-1] == "new-1"
+    assert decision.created_from == "slides" and learner.modules[-1].sources == ("slides",)  # "turns" ruled out
 
 
 def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
@@ -207,7 +210,10 @@ def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
 def test_transferred_module_learns_local_experts_from_the_library(library, pushes):
     new = transferred_module("new", pushes["veers"][:1], library)
     scratch = train_module("scratch", pushes["veers"][:1])
-    assert len(new.transfer) == 8 and new.origin == "created"
+    assert len(new.transfer) == 8 and new.origin == "created" and new.sources == ("slides", "turns")
+    assert transferred_module("new", pushes["veers"][:1], library[1:]).sources == ("turns",)
+    with pytest.raises(ValueError, match="transfer from"):
+        transferred_module("new", pushes["veers"][:1], [])
     assert len(new.predictor.experts_["local"].Y_) > len(scratch.predictor.experts_["local"].Y_)
     assert len(new.predictor.experts_["global"].Y_) == len(scratch.predictor.experts_["global"].Y_)
 
