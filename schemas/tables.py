@@ -657,8 +657,8 @@ SELF_EXTEND_LEARNER = table(
         field("threshold", pa.float64(), "1", "that module's novelty threshold [nats]; below it in every plausible "
               "module, a module is created"),
         field("explained_by", pa.string(), "", "that module ('' when there was no novelty to judge)"),
-        field("created_from", pa.string(), "", "the modules a module created on the push transferred from "
-              "(those plausible then, comma separated; '' no module created)"),
+        field("created_from", pa.string(), "", "the module a module created on the push transferred from "
+              "(the most probable then; '' no module created)"),
         field("modules", pa.int32(), "1", "modules in the library after the push"),
         field("weight_top", pa.float64(), "1", "the largest module weight of the mixture that predicted the push"),
         field("module_before", pa.string(), "", "the module of that weight"),
@@ -679,9 +679,9 @@ SELF_EXTEND_BASELINES = table(
               "E_av^norm of the module trained on the object's library (known) or oracle (new) pushes"),
         field("E_av_norm_scratch", pa.float64(), "1", "E_av^norm of a module trained on the pushes seen only"),
         field("E_av_norm_transfer", pa.float64(), "1",
-              "E_av^norm of a module whose local and shape experts also learned from the library modules plausible "
-              "for the pushes seen"),
-        field("transfer_from", pa.string(), "", "those modules, comma separated ('' on the first push)"),
+              "E_av^norm of a module whose local and shape experts also learned from the most probable library "
+              "module for the pushes seen"),
+        field("transfer_from", pa.string(), "", "that module ('' on the first push)"),
     ],
 )
 
@@ -697,7 +697,7 @@ SELF_EXTEND_TRANSFER = table(
         field("E_av_norm_mean", pa.float64(), "1", "mean E_av^norm over them"),
         field("E_av_norm_median", pa.float64(), "1", "median E_av^norm over them"),
         field("E_av_norm_sem", pa.float64(), "1", "standard error of the mean (NaN for one push)"),
-        field("transfer_from", pa.string(), "", "the modules the transfer module learned from, comma separated"),
+        field("transfer_from", pa.string(), "", "the module the transfer module learned from"),
     ],
 )
 

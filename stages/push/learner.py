@@ -4,7 +4,7 @@ Objects arrive one visit at a time: the robot is told that a new object has been
 it, not which. Before each push it predicts with the modules weighted by the visit's posterior;
 after it, the posterior follows the push's evidence (`stages.push.contexts`). When the motion of
 the visit's pushes is unlikely under every module, a module is created for the visit from what
-transfers from the modules still plausible then, those whose predictions came nearest
+transfers from the most probable module then, the context whose predictions came nearest
 (`stages.push.modules.transferred_module`), and every later push of the visit refines it. A
 module explains the visit when its mean log likelihood per window of contact over the visit is
 at least its threshold, the level its own context's held-out pushes fall below only at
@@ -53,7 +53,7 @@ class Decision:
             contact and once the visit has a module of its own.
         threshold: that module's novelty threshold.
         explained_by: that module's name ("" when there is no novelty to judge).
-        created_from: the modules a module created on this push transferred from, comma separated.
+        created_from: the module a module created on this push transferred from.
     """
 
     modules: tuple[str, ...]
@@ -165,7 +165,7 @@ class SelfExtendingLearner:
                     self._held_out.setdefault(refined, []).append((residuals[names.index(refined)], contact))
                     self._calibrate(refined)
                 self.modules[index] = self.modules[index].refined(trial)
-        created_from = ",".join(self.modules[-1].sources) if created else ""
+        created_from = self.modules[-1].sources[0] if created else ""
         return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from)
 
     def _calibrate(self, created: str) -> None:
@@ -180,11 +180,11 @@ class SelfExtendingLearner:
 
     def _create(self, posterior: np.ndarray) -> str:
         """Add a module for the visit, learned from its pushes so far and transferring from the
-        modules plausible under the visit's `posterior`; the visit now believes in it."""
+        most probable module under the visit's `posterior`; the visit now believes in it."""
         self.created += 1
         name = f"new-{self.created}"
-        sources = [m for m, p in zip(self.modules, posterior) if p >= PLAUSIBLE]
-        self.modules.append(transferred_module(name, self.visit_trials, sources, self.params))
+        nearest = self.modules[int(np.argmax(posterior))]
+        self.modules.append(transferred_module(name, self.visit_trials, [nearest], self.params))
         self.visit_module = name
         rest = (1.0 - CREATED_PRIOR) / max(len(self.modules) - 1, 1)
         prior = np.full(len(self.modules), rest)

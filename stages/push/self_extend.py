@@ -24,7 +24,7 @@ from stages.common import metrics, se3
 from stages.common.atomic import AtomicFile
 from stages.common.parquet_io import write_table
 from stages.common.rerun_log import Recording
-from stages.push.contexts import (PLAUSIBLE, POOLED, Calibration, ResidualDensity, closest_explanation,
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_explanation,
                                   contact_evidence, fit_temperature, held_out_likelihoods, posterior_path,
                                   steps_to_identify, visit_thresholds)
 from stages.push.learner import SelfExtendingLearner
@@ -173,7 +173,7 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     """Stage `baselines[OBJECT]`: on each sequence push of one object, the error of the oracle (the
     module trained on the object's `library` or `oracle` pushes), of a module trained from
     scratch on the object's earlier sequence pushes, and of a module initialised by transfer and
-    trained on the same pushes. Transfer is from the library modules plausible under the
+    trained on the same pushes. Transfer is from the most probable library module under the
     posterior over the earlier pushes, as the learner's choice is. Writes
     `parts/baselines-OBJECT.parquet`; with `curve_pushes`, also the errors on the object's
     `held_out` pushes of scratch and transfer after 1 … `curve_pushes` sequence pushes,
@@ -192,15 +192,15 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
         """Scratch and transfer modules of the first `seen` pushes."""
         earlier = [by_id[i] for i in ids[:seen]]
         posterior = posterior_path(np.concatenate(evidence[:seen], axis=1), temperature=judge.calibration.temperature)
-        sources = [m for m, p in zip(library, posterior[-1]) if p >= PLAUSIBLE]
+        nearest = library[int(np.argmax(posterior[-1]))]
         return {"scratch": train_module("scratch", earlier, params),
-                "transfer": transferred_module("transfer", earlier, sources, params)}
+                "transfer": transferred_module("transfer", earlier, [nearest], params)}
 
     rows = []
     for seen, trial_id in enumerate(ids):
         candidates = {"oracle": oracle, **(learned_from(seen) if seen else {})}
         row = {"trial": trial_id, "pushes_seen": seen,
-               "transfer_from": ",".join(candidates["transfer"].sources) if seen else ""}
+               "transfer_from": candidates["transfer"].sources[0] if seen else ""}
         for name in ("oracle", "scratch", "transfer"):
             row[f"E_av_norm_{name}"] = (trajectory_error(candidates[name], by_id[trial_id], n_points, seed)
                                         if name in candidates else np.nan)
@@ -220,7 +220,7 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
                           "E_av_norm_mean": float(np.mean(errors)), "E_av_norm_median": float(np.median(errors)),
                           "E_av_norm_sem": float(np.std(errors, ddof=1) / np.sqrt(len(errors))) if len(errors) > 1
                           else np.nan,
-                          "transfer_from": ",".join(models["transfer"].sources)})
+                          "transfer_from": models["transfer"].sources[0]})
     write_table(pd.DataFrame(curve), out_dir / "parts" / f"transfer-{object}.parquet", "self_extend_transfer")
     return {"pushes": len(rows), **{f"{r['model']}@{r['pushes_seen']}": round(r["E_av_norm_mean"], 3)
                                     for r in curve if r["model"] != "oracle"}}

@@ -51,8 +51,8 @@ def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
     assert [m["name"] for m in library][:2] == ["box", "polyflap"]
     assert [m["origin"] for m in library] == ["trained"] * 2 + ["created"] * created
     assert sum(m["pushes"] for m in library) >= 2 * 4  # refined pushes are added, never dropped
-    assert results.loc[~first, "transfer_from"].str.len().gt(0).all()
-    assert set(",".join(results.loc[~first, "transfer_from"]).split(",")) <= {"box", "polyflap"}
+    assert results.loc[first, "transfer_from"].eq("").all()
+    assert results.loc[~first, "transfer_from"].isin(["box", "polyflap"]).all()  # one module of the library
 
 
 def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(run):

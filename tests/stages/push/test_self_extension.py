@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from schemas.errors import InputError
 from stages.common import se3
-from stages.push.contexts import (PLAUSIBLE, POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
+from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
                                   held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
 from stages.push.exploration import disagreement, divergences, policy_comparison, run_session
 from stages.push.learner import SelfExtendingLearner, blend
@@ -158,8 +158,8 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     learner = SelfExtendingLearner(library, calibration)
     decisions = [learner.observe(trial) for trial in pushes["veers"][:4]]
     assert decisions[0].created and decisions[0].novelty < decisions[0].threshold
-    plausible = tuple(n for n, p in zip(decisions[0].modules, decisions[0].posterior[-1]) if p >= PLAUSIBLE)
-    assert plausible and learner.modules[-1].sources == plausible == tuple(decisions[0].created_from.split(","))
+    nearest = decisions[0].modules[int(np.argmax(decisions[0].posterior[-1]))]
+    assert learner.modules[-1].sources == (nearest,) and decisions[0].created_from == nearest
     assert not any(d.created for d in decisions[1:])
     assert all(d.identified == "new-1" == d.refined for d in decisions[1:])
     assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 4
@@ -190,7 +190,7 @@ def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_th
     learner.log_prior = np.log([1 - 1e-5, 1e-5])  # "turns" all but ruled out: nothing plausible explains it
     decision = learner.observe(pushes["slides"][8])
     assert decision.created and decision.explained_by == "slides" and learner.names[-1] == "new-1"
-    assert decision.created_from == "slides" and learner.modules[-1].sources == ("slides",)  # "turns" ruled out
+    assert decision.created_from == "slides" and learner.modules[-1].sources == ("slides",)  # the most probable
 
 
 def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
