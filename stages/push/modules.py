@@ -5,9 +5,9 @@ from, so that it can be refined by refitting when a new push of its context arri
 conditional KDE learns by keeping its samples). A new module starts from what transfers between
 objects: its local contact and shape experts also learn from the pushes of the modules it is
 initialised from, its global expert only from the new object's own pushes, which are the part
-that is one object's motion. Which modules those are is the learner's choice: the ones the
-mixture found plausible for the new object's pushes, since contacts transfer only between
-objects that move alike (a cylinder's rolling contacts mislead a flat-faced wedge's module).
+that is one object's motion. Which modules those are is the learner's choice (the most probable
+one for the new object's pushes), since contacts transfer only between objects that move alike:
+a cylinder's rolling contacts mislead a flat-faced wedge's module.
 The library is kept in a run folder as one joblib file per module and an index, written
 atomically.
 """
