@@ -10,6 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
@@ -71,6 +72,7 @@ def plot_transfer(curve: pd.DataFrame, path: Path) -> None:
             axis.errorbar(rows["pushes_seen"], rows["E_av_norm_mean"], yerr=rows["E_av_norm_sem"], marker="o",
                           capsize=3, label=name, color=CURVE_COLORS[name], linestyle="--" if name == "oracle" else "-")
         held_out = curve.loc[curve["object"] == object, "held_out"]
+        axis.xaxis.set_major_locator(MaxNLocator(integer=True))
         axis.set_xlabel("pushes of the object learned from")
         axis.set_ylabel("$E_{av}^{norm}$, mean over held-out pushes")
         axis.set_title(f"new object: {object}"
