@@ -62,7 +62,7 @@ def results_summary(results: pd.DataFrame) -> pd.DataFrame:
 def plot_transfer(curve: pd.DataFrame, path: Path) -> None:
     """Mean E_av^norm on the held-out pushes (± one standard error) against the pushes learned
     from, transfer vs scratch (and the oracle for reference), one panel per new object."""
-    objects = list(dict.fromkeys(curve["object"])) or ["(no new objects)"]
+    objects = list(dict.fromkeys(curve["object"])) or [None]
     figure, axes = plt.subplots(1, len(objects), figsize=(5.2 * len(objects), 4.0), dpi=120, squeeze=False)
     for axis, object in zip(axes[0], objects):
         for name in ("transfer", "scratch", "oracle"):
@@ -75,8 +75,8 @@ def plot_transfer(curve: pd.DataFrame, path: Path) -> None:
         axis.xaxis.set_major_locator(MaxNLocator(integer=True))
         axis.set_xlabel("pushes of the object learned from")
         axis.set_ylabel("$E_{av}^{norm}$, mean over held-out pushes")
-        axis.set_title(f"new object: {object}"
-                       + (f" ({int(held_out.iloc[0])} held-out pushes)" if len(held_out) else ""))
+        axis.set_title(f"new object: {object} ({int(held_out.iloc[0])} held-out pushes)" if len(held_out)
+                       else "no new objects in the sequence")
         axis.grid(alpha=0.3)
         if axis.has_data():
             axis.legend()
