@@ -697,7 +697,7 @@ SELF_EXTEND_TRANSFER = table(
         field("E_av_norm_mean", pa.float64(), "1", "mean E_av^norm over them"),
         field("E_av_norm_median", pa.float64(), "1", "median E_av^norm over them"),
         field("E_av_norm_sem", pa.float64(), "1", "standard error of the mean (NaN for one push)"),
-        field("transfer_from", pa.string(), "", "the module the transfer module learned from"),
+        field("transfer_from", pa.string(), "", "the module the transfer module learned from ('' other models)"),
     ],
 )
 
@@ -750,7 +750,7 @@ SELF_EXTEND_EXPLORATION = table(
         field("candidates", pa.int32(), "1", "candidate pushes the session offered"),
         field("trial", pa.int32(), "", "the push made"),
         field("push", pa.int32(), "1", "pushes made so far"),
-        field("score", pa.float64(), "nats", "the push's disagreement score when chosen (posterior-weighted "
+        field("score", pa.float64(), "1", "the push's disagreement score when chosen [nats] (posterior-weighted "
               "log likelihood the modules would lose on each other's predictions)"),
         field("posterior_true", pa.float64(), "1", "the own module's posterior after it"),
         field("identified", pa.bool_(), "", "whether the context counts as identified after it"),

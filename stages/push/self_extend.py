@@ -220,7 +220,7 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
                           "E_av_norm_mean": float(np.mean(errors)), "E_av_norm_median": float(np.median(errors)),
                           "E_av_norm_sem": float(np.std(errors, ddof=1) / np.sqrt(len(errors))) if len(errors) > 1
                           else np.nan,
-                          "transfer_from": models["transfer"].sources[0]})
+                          "transfer_from": models["transfer"].sources[0] if name == "transfer" else ""})
     write_table(pd.DataFrame(curve), out_dir / "parts" / f"transfer-{object}.parquet", "self_extend_transfer")
     return {"pushes": len(rows), **{f"{r['model']}@{r['pushes_seen']}": round(r["E_av_norm_mean"], 3)
                                     for r in curve if r["model"] != "oracle"}}

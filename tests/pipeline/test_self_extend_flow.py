@@ -60,6 +60,8 @@ def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(ru
     assert set(curve["object"]) == {"wedge"} and curve["pushes_seen"].tolist() == [1, 1, 1]  # one push a visit
     assert sorted(curve["model"]) == ["oracle", "scratch", "transfer"] and (curve["held_out"] == 1).all()
     assert curve["E_av_norm_mean"].notna().all() and curve["E_av_norm_sem"].isna().all()  # one held-out push
+    sources = curve.set_index("model")["transfer_from"]
+    assert sources["oracle"] == sources["scratch"] == "" and sources["transfer"] in ("box", "polyflap")
     trials = table(run, "trials")
     assert (trials.loc[trials["dataset"] == "held_out", "object"] == "wedge").sum() == 1
 
