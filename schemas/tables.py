@@ -659,6 +659,8 @@ SELF_EXTEND_LEARNER = table(
         field("explained_by", pa.string(), "", "that module ('' when there was no novelty to judge)"),
         field("created_from", pa.string(), "", "the module a module created on the push transferred from "
               "(the most probable then; '' no module created)"),
+        field("contact_windows", pa.int32(), "1", "windows of the push in which the finger touched the object "
+              "(the push's evidence; 0: it missed the object)"),
         field("modules", pa.int32(), "1", "modules in the library after the push"),
         field("weight_top", pa.float64(), "1", "the largest module weight of the mixture that predicted the push"),
         field("module_before", pa.string(), "", "the module of that weight"),
@@ -715,6 +717,7 @@ SELF_EXTEND_SUMMARY = table(
         field("object", pa.string(), "", "object"),
         field("known", pa.bool_(), "", "whether the starting library had a module of it"),
         field("pushes", pa.int32(), "1", "pushes in the sequence"),
+        field("pushes_missed", pa.int32(), "1", "of them, pushes that never touched the object (no evidence)"),
         field("visits", pa.int32(), "1", "visits"),
         field("modules_created", pa.int32(), "1", "modules the learner created on its pushes"),
         field("identified_correctly", pa.float64(), "1", "share of pushes after which its own module was identified"),

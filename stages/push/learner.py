@@ -54,6 +54,8 @@ class Decision:
         threshold: that module's novelty threshold.
         explained_by: that module's name ("" when there is no novelty to judge).
         created_from: the module a module created on this push transferred from.
+        contact_windows: windows of the push in which the finger touched the object, the ones
+            that are evidence (a push that misses the object tells nothing about its context).
     """
 
     modules: tuple[str, ...]
@@ -65,6 +67,7 @@ class Decision:
     threshold: float
     explained_by: str = ""
     created_from: str = ""
+    contact_windows: int = 0
 
 
 def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
@@ -166,7 +169,8 @@ class SelfExtendingLearner:
                     self._calibrate(refined)
                 self.modules[index] = self.modules[index].refined(trial)
         created_from = self.modules[-1].sources[0] if created else ""
-        return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from)
+        return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from,
+                        int(contact.sum()))
 
     def _calibrate(self, created: str) -> None:
         """A created module gets its own density and thresholds once it has been judged on

@@ -125,6 +125,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                              "created": decision.created, "refined": decision.refined or "",
                              "novelty": decision.novelty, "threshold": decision.threshold,
                              "explained_by": decision.explained_by, "created_from": decision.created_from,
+                             "contact_windows": decision.contact_windows,
                              "modules": len(learner.modules),
                              "weight_top": max(weights_before.values()),
                              "module_before": max(weights_before, key=weights_before.get),

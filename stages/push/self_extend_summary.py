@@ -42,12 +42,14 @@ def summarise(out_dir: Path, inputs: dict) -> dict:
 
 
 def results_summary(results: pd.DataFrame) -> pd.DataFrame:
-    """Per object: pushes, visits, modules created, identification and mean errors."""
+    """Per object: pushes (and how many missed it), visits, modules created, identification and
+    mean errors."""
     rows = []
     for object, group in results.groupby("object", sort=False):
         known = bool(group["known"].iloc[0])
         identified_as = group["identified"]
-        rows.append({"object": object, "known": known, "pushes": len(group), "visits": group["visit"].nunique(),
+        rows.append({"object": object, "known": known, "pushes": len(group),
+                     "pushes_missed": int((group["contact_windows"] == 0).sum()), "visits": group["visit"].nunique(),
                      "modules_created": int(group["created"].sum()),
                      "identified_correctly": float((identified_as == object).mean()) if known else np.nan,
                      "steps_to_identify_median": float(group["steps_to_identify"].median())

@@ -193,6 +193,19 @@ def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_th
     assert decision.created_from == "slides" and learner.modules[-1].sources == ("slides",)  # the most probable
 
 
+def test_a_push_that_misses_the_object_is_no_evidence(library, calibration, pushes):
+    learner = SelfExtendingLearner(library, calibration)
+    touching = learner.observe(pushes["veers"][0])
+    assert touching.contact_windows == 2 and touching.created
+    learner.new_visit()
+    missed = pushes["veers"][1]
+    finger = missed.finger + [0.0, 0.3, 0.0]  # passes the box by, 0.3 m to its side
+    resting = np.repeat(missed.T_world_object[:1], STEPS, axis=0)
+    decision = learner.observe(PushTrial(missed.trial, BOX, resting, finger, resting))
+    assert decision.contact_windows == 0 and not decision.created and decision.refined is None
+    assert np.isnan(decision.novelty) and np.allclose(decision.posterior, decision.posterior[0])
+
+
 def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
     learner = SelfExtendingLearner(library, calibration)
     trial = pushes["turns"][8]
