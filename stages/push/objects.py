@@ -41,6 +41,16 @@ class Part:
             return _box_mesh(self.size)
         return _cylinder_mesh(*self.size, segments)
 
+    def centroid(self) -> np.ndarray:
+        """(3,) centre of the solid in the part frame, m (of the convex hull for a mesh)."""
+        if self.shape != "mesh":
+            return np.zeros(3)
+        hull = ConvexHull(self.vertices)
+        apex = self.vertices[hull.vertices].mean(axis=0)  # inside the hull: its facets' cones tile it
+        corners = self.vertices[hull.simplices]  # (F, 3, 3)
+        volumes = np.abs(np.linalg.det(corners - apex[None, None, :])) / 6.0
+        return (volumes[:, None] * (corners.sum(axis=1) + apex) / 4.0).sum(axis=0) / volumes.sum()
+
     def volume(self) -> float:
         """Volume in m³ (of the convex hull for a mesh)."""
         if self.shape == "box":
@@ -80,6 +90,21 @@ class ObjectModel:
             faces.append(f + sum(len(x) for x in vertices))
             vertices.append(se3.transform_points(part.T_object_part, v))
         return np.concatenate(vertices), np.concatenate(faces)
+
+    def centre_of_mass(self) -> np.ndarray:
+        """(3,) centre of mass of the object as a uniform solid, object frame, m.
+
+        A mesh's frame is wherever its file put it (a wedge's bounding-box centre lies on its
+        slanted face), so its mass sits at its hull's centroid. The built-in shapes' frames are at
+        the centre of their bounding box, which is the centroid of the box and the cylinders; the
+        polyflap's mass stays there too, as its experiments were measured (a uniform L's centroid
+        is 2.4 cm lower and nearer its raised flange).
+        """
+        if any(part.shape != "mesh" for part in self.parts):
+            return np.zeros(3)
+        volumes = np.array([part.volume() for part in self.parts])
+        centres = np.stack([se3.transform_points(part.T_object_part, part.centroid()[None])[0] for part in self.parts])
+        return volumes @ centres / volumes.sum()
 
     def sample_points(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """`n` points uniformly inside the object's volume (object frame), for the error metrics."""

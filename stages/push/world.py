@@ -42,7 +42,7 @@ class WorldParams:
     rolling_friction: float = 0.0
     restitution: float = 0.0
     mass_scale: float = 1.0
-    com_offset: tuple[float, float, float] = (0.008, 0.006, 0.0)  # metres, in the object frame
+    com_offset: tuple[float, float, float] = (0.008, 0.006, 0.0)  # m, object frame: mass from the solid's centre
     finger_radius: float = 0.01
     finger_max_force: float = 200.0  # newtons: the arm is position-controlled and strong
     solver_iterations: int = 150
@@ -109,7 +109,8 @@ class PushWorld:
         else:
             collision, visual = object_shapes(self.client, self.model.parts, visual=self.camera is not None)
             body = pybullet.createMultiBody(self.model.mass * self.params.mass_scale, collision, visual,
-                                            baseInertialFramePosition=list(self.params.com_offset), **self._p)
+                                            baseInertialFramePosition=list(self.model.centre_of_mass()
+                                                                           + self.params.com_offset), **self._p)
             if self.camera is not None:
                 texture = self._texture("object", textures.object_texture(self.model.color))
                 pybullet.changeVisualShape(body, -1, textureUniqueId=texture, rgbaColor=[1, 1, 1, 1], **self._p)

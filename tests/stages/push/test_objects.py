@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pybullet_data
 import pytest
@@ -5,6 +7,8 @@ import pytest
 from schemas.errors import InputError
 from stages.common import se3
 from stages.push.objects import BUILTIN, load_object, polyflap
+
+WEDGE = Path(__file__).parents[3] / "datasets" / "objects" / "wedge.obj"
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN))
@@ -37,6 +41,15 @@ def test_mesh_volume_samples_stay_inside_the_hull(tmp_path):
     points = model.sample_points(200, np.random.default_rng(1))
     assert np.all(np.abs(points) <= [0.5, 1.0, 1.5])
     assert np.isclose(model.parts[0].volume(), 6.0)
+
+
+def test_a_mesh_object_has_its_mass_at_its_hull_centroid():
+    wedge = load_object(str(WEDGE))  # right triangle, legs 0.16 x 0.10 m, 0.06 m high
+    corners = np.array([[-0.08, -0.05], [0.08, -0.05], [-0.08, 0.05]])
+    assert np.allclose(wedge.centre_of_mass(), [*corners.mean(axis=0), 0.0])
+    assert np.allclose(wedge.centre_of_mass(), wedge.sample_points(20000, np.random.default_rng(0)).mean(axis=0),
+                       atol=2e-3)
+    assert np.allclose(load_object("box").centre_of_mass(), 0.0)
 
 
 def test_urdf_object_keeps_its_mass_and_mesh():

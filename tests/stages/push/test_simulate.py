@@ -1,4 +1,5 @@
 from dataclasses import asdict
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -14,6 +15,8 @@ from stages.push.extract import extract_push
 from stages.push.objects import load_object
 from stages.push.simulate import TRIAL_WINDOW_NS, simulate_batch
 from stages.push.world import PushWorld, WorldParams
+
+WEDGE = Path(__file__).parents[3] / "datasets" / "objects" / "wedge.obj"
 
 TINY_CAMERA = asdict(CameraParams(enabled=True, width=80, height=60, focal_px=70.0, fps=15, occluder=True))
 
@@ -90,6 +93,15 @@ def test_pose_readback_undoes_the_centre_of_mass_offset():
     with PushWorld(model, params) as world:
         world.place_object(T)
         assert np.allclose(world.object_pose(), T, atol=1e-9)
+
+
+def test_a_wedge_left_alone_stays_on_its_base():
+    """Its bounding-box centre lies on its slanted face: a mass there would tip it over."""
+    model = load_object(str(WEDGE))
+    with PushWorld(model, WorldParams()) as world:
+        world.place_object(se3.from_euler6(np.array([0.0, 0.0, 0.3, 0.0, 0.0, model.rest_height()])))
+        world.settle(3.0)
+        assert world.object_pose()[2, 2] > np.cos(np.radians(1.0))
 
 
 @pytest.mark.parametrize("offset, direction", [((0.06, 0.0, 0.0), 1), ((-0.06, 0.0, 0.0), -1)])
