@@ -684,6 +684,9 @@ SELF_EXTEND_BASELINES = table(
               "E_av^norm of a module whose local and shape experts also learned from the most probable library "
               "module for the pushes seen"),
         field("transfer_from", pa.string(), "", "that module ('' on the first push)"),
+        field("closest_known", pa.string(), "",
+              "the library module, other than the object's own, of the lowest mean E_av^norm on its sequence pushes"),
+        field("E_av_norm_closest_known", pa.float64(), "1", "E_av^norm of that module"),
     ],
 )
 
@@ -726,6 +729,9 @@ SELF_EXTEND_SUMMARY = table(
         field("E_av_norm_oracle", pa.float64(), "1", "mean E_av^norm of the oracle"),
         field("E_av_norm_scratch", pa.float64(), "1", "mean E_av^norm from scratch (pushes after the first)"),
         field("E_av_norm_transfer", pa.float64(), "1", "mean E_av^norm by transfer (pushes after the first)"),
+        field("closest_known", pa.string(), "", "the library module, other than its own, that predicts it best"),
+        field("E_av_norm_closest_known", pa.float64(), "1",
+              "its mean E_av^norm: near the oracle's, the object moves like a known one"),
     ],
 )
 

@@ -175,7 +175,10 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     module trained on the object's `library` or `oracle` pushes), of a module trained from
     scratch on the object's earlier sequence pushes, and of a module initialised by transfer and
     trained on the same pushes. Transfer is from the most probable library module under the
-    posterior over the earlier pushes, as the learner's choice is. Writes
+    posterior over the earlier pushes, as the learner's choice is. And the error of the library
+    module (other than the object's own) that predicts the object's sequence pushes best on average,
+    its closest known module: where that is about the oracle's, the object moves like a known
+    one, and no test of how likely its motion is under the library can find it new. Writes
     `parts/baselines-OBJECT.parquet`; with `curve_pushes`, also the errors on the object's
     `held_out` pushes of scratch and transfer after 1 … `curve_pushes` sequence pushes,
     `parts/transfer-OBJECT.parquet`, a curve one push's error is too noisy to give."""
@@ -197,11 +200,14 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
         return {"scratch": train_module("scratch", earlier, params),
                 "transfer": transferred_module("transfer", earlier, [nearest], params)}
 
+    known_errors = np.array([[trajectory_error(m, by_id[i], n_points, seed) for m in library] for i in ids])
+    closest = int(np.argmin(known_errors.mean(axis=0)))
     rows = []
     for seen, trial_id in enumerate(ids):
         candidates = {"oracle": oracle, **(learned_from(seen) if seen else {})}
         row = {"trial": trial_id, "pushes_seen": seen,
-               "transfer_from": candidates["transfer"].sources[0] if seen else ""}
+               "transfer_from": candidates["transfer"].sources[0] if seen else "",
+               "closest_known": library[closest].name, "E_av_norm_closest_known": known_errors[seen, closest]}
         for name in ("oracle", "scratch", "transfer"):
             row[f"E_av_norm_{name}"] = (trajectory_error(candidates[name], by_id[trial_id], n_points, seed)
                                         if name in candidates else np.nan)

@@ -57,7 +57,9 @@ def results_summary(results: pd.DataFrame) -> pd.DataFrame:
                      "E_av_norm_mixture": float(group["E_av_norm_mixture"].mean()),
                      "E_av_norm_oracle": float(group["E_av_norm_oracle"].mean()),
                      "E_av_norm_scratch": float(group["E_av_norm_scratch"].mean()),
-                     "E_av_norm_transfer": float(group["E_av_norm_transfer"].mean())})
+                     "E_av_norm_transfer": float(group["E_av_norm_transfer"].mean()),
+                     "closest_known": group["closest_known"].iloc[0],
+                     "E_av_norm_closest_known": float(group["E_av_norm_closest_known"].mean())})
     return pd.DataFrame(rows)
 
 

@@ -53,6 +53,9 @@ def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
     assert sum(m["pushes"] for m in library) >= 2 * 4  # refined pushes are added, never dropped
     assert results.loc[first, "transfer_from"].eq("").all()
     assert results.loc[~first, "transfer_from"].isin(["box", "polyflap"]).all()  # one module of the library
+    assert results["closest_known"].tolist()[0] == "polyflap"  # a known object's closest is another's module
+    assert results["closest_known"].iloc[1] == results["closest_known"].iloc[2] in ("box", "polyflap")
+    assert results["E_av_norm_closest_known"].notna().all()
 
 
 def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(run):
