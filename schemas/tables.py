@@ -750,17 +750,17 @@ SELF_EXTEND_POSTERIORS = table(
 
 SELF_EXTEND_EXPLORATION = table(
     "self_extend_exploration",
-    "push-self-extend: each push made in an exploration session, choosing among candidate pushes by module "
-    "disagreement or at random, until the context is identified.",
+    "push-self-extend: each push made in an exploration session, choosing among candidate pushes by expected "
+    "information, by module disagreement or at random, until the context is identified.",
     [
         field("object", pa.string(), "", "the known object pushed"),
         field("session", pa.int32(), "", "session (both policies meet the same candidates)"),
-        field("policy", pa.string(), "", "'disagreement' or 'random'"),
+        field("policy", pa.string(), "", "'information', 'disagreement' or 'random'"),
         field("candidates", pa.int32(), "1", "candidate pushes the session offered"),
         field("trial", pa.int32(), "", "the push made"),
         field("push", pa.int32(), "1", "pushes made so far"),
-        field("score", pa.float64(), "1", "the push's disagreement score when chosen [nats] (posterior-weighted "
-              "log likelihood the modules would lose on each other's predictions)"),
+        field("score", pa.float64(), "1", "the push's score when chosen [nats]: its expected information about the "
+              "context, or the log likelihood the modules would lose on each other's predictions (posterior-weighted)"),
         field("posterior_true", pa.float64(), "1", "the own module's posterior after it"),
         field("identified", pa.bool_(), "", "whether the context counts as identified after it"),
     ],
@@ -781,7 +781,7 @@ SELF_EXTEND_EXPLORATION_SUMMARY = table(
     "push-self-extend: per known object and policy, the pushes exploration sessions needed to identify the context.",
     [
         field("object", pa.string(), "", "the known object pushed"),
-        field("policy", pa.string(), "", "'disagreement' or 'random'"),
+        field("policy", pa.string(), "", "'information', 'disagreement' or 'random'"),
         field("sessions", pa.int32(), "1", "sessions"),
         field("identified", pa.int32(), "1", "sessions that identified the context before the candidates ran out"),
         field("pushes_mean", pa.float64(), "1", "mean pushes made (all of them where it was not identified)"),
@@ -792,16 +792,17 @@ SELF_EXTEND_EXPLORATION_SUMMARY = table(
 
 SELF_EXTEND_EXPLORATION_COMPARISON = table(
     "self_extend_exploration_comparison",
-    "push-self-extend: exploration by module disagreement against random pushes, session by session on the same "
-    "candidates, per known object and over all.",
+    "push-self-extend: each exploration policy against random pushes, session by session on the same candidates, "
+    "per known object and over all.",
     [
         field("object", pa.string(), "", "the known object, or 'all'"),
+        field("policy", pa.string(), "", "'information' or 'disagreement'"),
         field("sessions", pa.int32(), "1", "sessions"),
-        field("pushes_disagreement", pa.float64(), "1", "mean pushes to identification, choosing by disagreement"),
+        field("pushes_policy", pa.float64(), "1", "mean pushes to identification, choosing by the policy"),
         field("pushes_random", pa.float64(), "1", "mean pushes to identification, choosing at random"),
-        field("fewer", pa.int32(), "1", "sessions where disagreement needed fewer pushes"),
+        field("fewer", pa.int32(), "1", "sessions where the policy needed fewer pushes"),
         field("same", pa.int32(), "1", "sessions where both needed as many"),
-        field("more", pa.int32(), "1", "sessions where disagreement needed more"),
+        field("more", pa.int32(), "1", "sessions where the policy needed more"),
         field("p_value", pa.float64(), "1", "two-sided sign test of fewer against more"),
     ],
 )

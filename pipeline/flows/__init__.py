@@ -62,8 +62,8 @@ FLOWS = {
                PushExperimentConfig),
           )),
         FlowSpec("push-self-extend", "a module library meets known and new objects one visit at a time: identify "
-                                     "the context of each push, refine or add modules; exploration by module "
-                                     "disagreement vs random", SelfExtendConfig,
+                                     "the context of each push, refine or add modules; exploration by expected "
+                                     "information and module disagreement vs random", SelfExtendConfig,
                  "pipeline.flows.self_extend:push_self_extend", check_push_recordings),
         FlowSpec("track", "replay the camera episodes of --from DIR through the trackers (static, learned, "
                           "sampling, pure prediction)", TrackConfig, "pipeline.flows.tracking:track",

@@ -99,8 +99,8 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
             for name in dict.fromkeys(config.sequence)]
     pool = [path for output in ctx.wait(judge("pool", True), label="judge") for path in output.values()]
     explored = ctx.submit("explore", explore, {"sessions": config.sessions, "candidates": config.candidates,
-                                               "seed": config.seed},
-                          {**contexts, "judged": pool})
+                                               "seed": config.seed, "finger_radius": radius},
+                          {**data, **contexts, "judged": pool, "spread": validation})
     learned, *based = ctx.wait([learner, *base], label="self-extend")
     ctx.wait([explored], label="explore")
     ctx.run("self-extend-summary", summarise, {},

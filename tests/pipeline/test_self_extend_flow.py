@@ -17,6 +17,7 @@ from pipeline.configs import SelfExtendConfig
 from pipeline.engine import run_flow
 from schemas.errors import InputError
 from stages.common.rerun_log import summarize_rrd, verify_rrd
+from stages.push.exploration import POLICIES
 from stages.push.library_stages import trials_of
 
 TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge,wedge]", "pushes_per_visit=1",
@@ -85,10 +86,10 @@ def test_calibration_is_chosen_on_the_validation_pushes(run):
 def test_both_exploration_policies_run_on_every_known_object(run):
     summary = table(run, "self_extend_exploration_summary")
     assert set(zip(summary["object"], summary["policy"])) == {
-        (o, p) for o in ("box", "polyflap") for p in ("disagreement", "random")}
+        (o, p) for o in ("box", "polyflap") for p in POLICIES}
     assert (summary["pushes_mean"] >= 1).all() and (summary["pushes_mean"] <= 2).all()
     comparison = table(run, "self_extend_exploration_comparison").set_index("object")
-    assert comparison.loc["all", "sessions"] == 2
+    assert (comparison.loc["all", "sessions"] == 2).all() and set(comparison["policy"]) == set(POLICIES) - {"random"}
     assert comparison[["fewer", "same", "more"]].sum(axis=1).tolist() == comparison["sessions"].tolist()
     for figure in ("self_extend_exploration.png", "self_extend_transfer.png"):
         assert (run / "figures" / figure).stat().st_size > 1000

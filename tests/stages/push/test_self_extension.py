@@ -12,7 +12,8 @@ from schemas.errors import InputError
 from stages.common import se3
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
                                   held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
-from stages.push.exploration import disagreement, divergences, policy_comparison, run_session
+from stages.push.exploration import (Spread, disagreement, divergences, expected_information, finger_travel,
+                                     outcome_likelihoods, policy_comparison, run_session)
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
 from stages.push.objects import load_object
@@ -280,26 +281,93 @@ def test_disagreement_is_the_log_likelihood_lost_on_each_others_predictions():
     assert tight > divergences(turned, [density, loose])[0, 1] > 0.0  # judged in the judging module's units
 
 
-def test_exploration_prefers_pushes_the_modules_disagree_on():
-    agreed, apart = np.zeros((2, 2)), np.array([[0.0, 5.0], [5.0, 0.0]])
+PUSHED = np.array([0.03])  # the finger's travel into the object over the one window of `_slide`
+
+
+def _slide(metres: float) -> np.ndarray:
+    """(T, 4, 4) a prediction of one window: the object slid `metres` along x."""
+    poses = np.repeat(np.eye(4)[None], WINDOW_STEPS + 1, axis=0)
+    poses[:, 0, 3] = np.linspace(0.0, metres, WINDOW_STEPS + 1)
+    return poses
+
+
+def test_expected_information_is_the_entropy_a_telling_push_removes():
+    density = ResidualDensity((0.002, 0.002, 0.002, 0.02, 0.02, 0.02))
+    spread = [Spread(np.zeros(1), np.zeros((1, 6)))] * 2  # modules that never err on their own context
+    touched = np.ones((2, 1), dtype=bool)
+    rng = np.random.default_rng(0)
+    uniform = np.log([0.5, 0.5])
+    apart = outcome_likelihoods(np.stack([_slide(0.0), _slide(0.03)]), touched, PUSHED, [density] * 2, spread, rng)
+    agreed = outcome_likelihoods(np.stack([_slide(0.03), _slide(0.03)]), touched, PUSHED, [density] * 2, spread, rng)
+    assert expected_information(apart, uniform, 1.0) == pytest.approx(np.log(2.0), abs=1e-4)  # settles it
+    assert expected_information(agreed, uniform, 1.0) == pytest.approx(0.0, abs=1e-9)
+    assert expected_information(apart, np.log([1.0 - 1e-9, 1e-9]), 1.0) < 1e-6  # nothing left to learn
+    untouched = outcome_likelihoods(np.stack([_slide(0.0), _slide(0.03)]), np.zeros((2, 1), dtype=bool), PUSHED,
+                                    [density] * 2, spread, rng)
+    assert expected_information(untouched, uniform, 1.0) == pytest.approx(0.0, abs=1e-9)  # no contact, no evidence
+
+
+def test_a_module_that_errs_widely_on_its_own_context_expects_less_from_disagreeing():
+    density = ResidualDensity((0.002, 0.002, 0.002, 0.02, 0.02, 0.02))
+    touched = np.ones((2, 1), dtype=bool)
+    predictions = np.stack([_slide(0.0), _slide(0.01)])
+    exact = Spread(np.zeros(1), np.zeros((1, 6)))
+    erring = Spread(np.zeros(200), np.random.default_rng(1).normal(0.0, 0.02, size=(200, 6)))  # often far off
+    informative = expected_information(outcome_likelihoods(predictions, touched, PUSHED, [density] * 2, [exact] * 2,
+                                                           np.random.default_rng(0)), np.log([0.5, 0.5]), 1.0)
+    doubtful = expected_information(outcome_likelihoods(predictions, touched, PUSHED, [density] * 2, [exact, erring],
+                                                        np.random.default_rng(0)), np.log([0.5, 0.5]), 1.0)
+    assert informative > doubtful  # (its outcomes may even mislead: the evidence is judged by narrower densities)
+
+
+def test_a_module_is_expected_to_err_as_on_its_windows_pushed_as_far():
+    travel = np.array([0.0, 0.01, 0.02, 0.03, 0.04])
+    spread = Spread(travel, np.repeat(travel[:, None], 6, axis=1))  # each residual tells its window's travel
+    draws = spread.draw(np.array([0.021, 0.0]), 50, np.random.default_rng(0))
+    assert draws.shape == (50, 2, 6)
+    assert np.all(draws[:, 0] == 0.02) and np.all(draws[:, 1] == 0.0)  # the nearest fifth: one window of five
+
+
+def test_finger_travel_counts_the_reach_into_the_object_where_it_rests():
+    at_rest = np.repeat(se3.from_euler6(np.array([[0, 0, 0.05, 0, 0, 0]])), STEPS, axis=0)
+    finger = np.stack([-0.16 + 0.002 * np.arange(STEPS), np.zeros(STEPS), np.full(STEPS, 0.05)], axis=1)
+    trial = PushTrial(0, BOX, at_rest, finger, at_rest)
+    # The finger's surface reaches the box's face (x = -0.1) within the contact gap at step 24 (x = -0.112).
+    assert np.allclose(finger_travel(trial, 0.01), [0.0, 6 * 0.002])
+    away = PushTrial(0, BOX, at_rest, finger - [0.0, 0.5, 0.0], at_rest)
+    assert np.array_equal(finger_travel(away, 0.01), [0.0, 0.0])
+
+
+def test_exploration_prefers_the_push_expected_to_tell_the_contexts_apart():
+    density = ResidualDensity((0.002, 0.002, 0.002, 0.02, 0.02, 0.02))
+    spread, touched = [Spread(np.zeros(1), np.zeros((1, 6)))] * 2, np.ones((2, 1), dtype=bool)
+
+    def candidate(predictions: np.ndarray) -> dict:
+        return {"divergence": divergences(predictions, [density] * 2),
+                "outcomes": outcome_likelihoods(predictions, touched, PUSHED, [density] * 2, spread,
+                                                np.random.default_rng(0))}
+
+    agreed, apart = candidate(np.stack([_slide(0.02)] * 2)), candidate(np.stack([_slide(0.0), _slide(0.02)]))
     uninformative, telling = np.zeros((2, 3)), np.array([[2.0] * 3, [-2.0] * 3])
-    divergence = [agreed] * 5 + [apart]
+    candidates = [agreed] * 5 + [apart]
     likelihoods = [uninformative] * 5 + [telling]
-    chosen = run_session(divergence, likelihoods, 0, 1.0, "disagreement", np.random.default_rng(0))
-    assert len(chosen) == 1 and chosen[0]["identified"] and chosen[0]["candidate"] == 5
-    random_lengths = [len(run_session(divergence, likelihoods, 0, 1.0, "random", np.random.default_rng(s)))
+    for policy in ("information", "disagreement"):
+        chosen = run_session(candidates, likelihoods, 0, 1.0, policy, np.random.default_rng(0))
+        assert len(chosen) == 1 and chosen[0]["identified"] and chosen[0]["candidate"] == 5
+    random_lengths = [len(run_session(candidates, likelihoods, 0, 1.0, "random", np.random.default_rng(s)))
                       for s in range(20)]
     assert np.mean(random_lengths) > 2.0
     with pytest.raises(ValueError, match="policy"):
-        run_session(divergence, likelihoods, 0, 1.0, "greedy", np.random.default_rng(0))
+        run_session(candidates, likelihoods, 0, 1.0, "greedy", np.random.default_rng(0))
 
 
 def test_policy_comparison_counts_sessions_paired():
     rows = []
     for session, (chosen, random) in enumerate([(1, 3), (1, 2), (2, 2), (2, 1)]):
-        rows += [{"object": "box", "session": session, "policy": "disagreement", "push": k + 1} for k in range(chosen)]
+        rows += [{"object": "box", "session": session, "policy": "information", "push": k + 1} for k in range(chosen)]
         rows += [{"object": "box", "session": session, "policy": "random", "push": k + 1} for k in range(random)]
     table = policy_comparison(pd.DataFrame(rows)).set_index("object")
+    assert table["policy"].eq("information").all()  # a policy the sessions did not use gets no rows
     assert table.loc["box", ["fewer", "same", "more"]].tolist() == [2, 1, 1]
-    assert table.loc["box", "pushes_disagreement"] == 1.5 and table.loc["box", "pushes_random"] == 2.0
+    assert table.loc["box", "pushes_policy"] == 1.5 and table.loc["box", "pushes_random"] == 2.0
     assert table.loc["all", "sessions"] == 4 and 0.0 < table.loc["all", "p_value"] <= 1.0
