@@ -115,10 +115,7 @@ def finger_travel(trial: PushTrial, finger_radius: float) -> np.ndarray:
     _, gap = frames.contact_frames(trial.model, rest, trial.finger, finger_radius)
     reached = np.nonzero(gap <= CONTACT_GAP)[0]
     steps = np.linalg.norm(np.diff(trial.finger, axis=0), axis=1)
-    if len(reached):
-        steps[:reached[0]] = 0.0
-    else:
-        steps[:] = 0.0
+    steps[:reached[0] if len(reached) else len(steps)] = 0.0  # before it reaches the object (or all of a miss)
     return np.array([steps[s:s + WINDOW_STEPS].sum() for s in window_starts(len(trial.finger))])
 
 
