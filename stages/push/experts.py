@@ -27,10 +27,14 @@ from stages.push.trials import PushTrial
 
 # Bandwidths, set once for every experiment (the paper tuned its bandwidths once by hand).
 MOTION_BANDWIDTH = (0.01, 0.01, 0.01, 0.001, 0.001, 0.001)  # rad, rad, rad, m, m, m per step
+# The shape experts judge a part's tilt and its lift or sink in a levelled frame, and leave its
+# sliding and turning across the table free (infinite bandwidth: `levelled_frames`).
+SHAPE_MOTION_BANDWIDTH = (0.01, 0.01, np.inf, np.inf, np.inf, 0.001)
 GLOBAL_BANDWIDTH = frames.GLOBAL_FEATURE_SCALES
 LOCAL_BANDWIDTH = (0.003, 0.001, 0.001, 0.001)  # gap (m), finger motion in the local frame (m)
 SHAPE_BANDWIDTH = (0.05, 0.05, 0.05, 0.003)  # gravity direction (1), height above the table (m)
 CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
+OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "shape": SHAPE_MOTION_BANDWIDTH}
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
 SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned about the up axis in steps of 45°
 
@@ -40,11 +44,16 @@ def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[
     global and local experts, SHAPE_HEADINGS per shape frame and touching step for the shape expert.
 
     The shape experts learn only from steps where the finger touches the object: they say how
-    parts can move against the table when the object is pushed, in every horizontal direction
-    alike (`turned_about`). Learned from every step, most of
-    their kernels would be of an object at rest, and K such experts together out-vote the others
-    towards no motion, letting the finger sink into the object (seen on polyflap pushes: three
-    times the violations of global and local experts alone).
+    parts can move against the table when the object is pushed, tilting in every horizontal
+    direction alike (`turned_about`). Their motions are those of levelled frames
+    (`frames.levelled_frames`), judged only in what the table constrains: tilt, lift and sink.
+    A uniform table says nothing of how far or which way a part slides, and shape experts that
+    judged sliding too pulled every prediction towards rest: K experts whose density over
+    horizontal motion is about the same in every direction each prefer small motions, and
+    together they held the predicted box to a third of its pushed travel, the finger sinking
+    centimetres into it. Learned from every step, most of their kernels would also be of an
+    object at rest (seen on polyflap pushes: three times the violations of global and local
+    experts alone).
     """
     T, finger = trial.T_world_object, trial.finger
     yaw = frames.push_yaw(finger)
@@ -53,8 +62,8 @@ def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[
     T_B_S = frames.shape_frames(trial.model)
     touching = gap <= CONTACT_GAP
     shape_x = frames.shape_features(T[:-1][touching], T_B_S)
-    shape_motion = frames.motion_in_frames(body[touching][:, None], T_B_S[None])
-    up = -shape_x[..., :3]  # the world's up direction seen from each shape frame
+    shape_motion = frames.motion_in_frames(body[touching][:, None], frames.levelled_frames(T[:-1][touching], T_B_S))
+    up = np.array([0.0, 0.0, 1.0])  # levelled frames' z
     headings = 2.0 * np.pi * np.arange(SHAPE_HEADINGS) / SHAPE_HEADINGS
     shape_x = np.repeat(shape_x[None], SHAPE_HEADINGS, axis=0)
     shape_y = np.stack([se3.to_euler6(turned_about(shape_motion, up, heading)) for heading in headings])
@@ -69,8 +78,8 @@ def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[
 def turned_about(motion: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Body-frame motions (..., 4, 4) turned by `angle` about `axis` (..., 3, unit) of their frame.
 
-    The shape experts learn how a part moves against the table, which is the same whichever way
-    it slides: the table is uniform and they know nothing of the finger. Learned from the
+    The shape experts learn how a part tilts against the table, which is the same whichever way
+    it tips: the table is uniform and they know nothing of the finger. Learned from the
     training pushes alone they would also learn the pushes' directions (in exp 3 every training
     push drives the polyflap the same way in its own frame) and out-vote the contact expert on a
     push from the other side. Each sample is therefore also shown turned about the up axis.
@@ -128,7 +137,7 @@ class ExpertPredictor(PushPredictor):
             if len(Y) == 0:  # a shape expert of pushes that never touch the object: the others predict
                 continue
             self.experts_[name] = ConditionalKDE(
-                x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=MOTION_BANDWIDTH,
+                x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=OUTCOME_BANDWIDTHS[name],
                 n_neighbours=self.n_neighbours, prior_distance=self.prior_distance).fit(X, Y)
         return super().fit(trials)
 
@@ -173,7 +182,8 @@ class ExpertPredictor(PushPredictor):
                 frames.local_features(T_B_Bl, gap, T, finger[None], finger_next[None]))))
         if "shape" in experts:
             T_B_S = frames.shape_frames(model)
-            attached.append((T_B_S, experts["shape"].condition(frames.shape_features(T, T_B_S)[0])))
+            attached.append((frames.levelled_frames(T, T_B_S)[0],
+                             experts["shape"].condition(frames.shape_features(T, T_B_S)[0])))
         T_B_X = np.concatenate([frame for frame, _ in attached]) if attached else np.zeros((0, 4, 4))
         T_X_B = se3.inverse(T_B_X)
         # Every expert of the step in one stack: one density evaluation per generation.
@@ -219,7 +229,7 @@ def bandwidth_likelihoods(trials: list[PushTrial], scales=(0.5, 1.0, 2.0), finge
         Y = np.concatenate([s[name][1] for s in samples])
         groups = np.concatenate([np.full(len(s[name][0]), i) for i, s in enumerate(samples)])
         pairs = [(y, x) for y in scales for x in scales]
-        grid = [{"y_bandwidth": [tuple(np.multiply(MOTION_BANDWIDTH, y))],
+        grid = [{"y_bandwidth": [tuple(np.multiply(OUTCOME_BANDWIDTHS[name], y))],
                  "x_bandwidth": [tuple(np.multiply(x_bandwidth, x))]} for y, x in pairs]
         distinct = len(np.unique(groups))
         if distinct < 2:

@@ -182,6 +182,25 @@ def shape_frames(model: ObjectModel) -> np.ndarray:
     return T
 
 
+def levelled_frames(T_world_object: np.ndarray, T_B_S: np.ndarray) -> np.ndarray:
+    """(N, K, 4, 4) frames in B at the shape frames' origins, levelled: z along the world's up.
+
+    The shape experts judge a part's motion against the table in these: lifting, sinking and
+    tilting, which the table constrains, are their z and roll and pitch whatever way the object
+    lies; sliding across the table and turning about the up axis are their x, y and yaw. The
+    x axis is the object's x made horizontal (its y where the object's x points up).
+    """
+    up = T_world_object[:, 2, :3]  # world z seen from the object, (N, 3)
+    axis = np.broadcast_to(np.array([1.0, 0.0, 0.0]), up.shape).copy()
+    axis[np.abs(up[:, 0]) > 0.9] = (0.0, 1.0, 0.0)
+    x = axis - np.sum(axis * up, axis=1, keepdims=True) * up
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    T = np.zeros((len(up), len(T_B_S), 4, 4))
+    T[..., :3, 0], T[..., :3, 1], T[..., :3, 2] = x[:, None], np.cross(up, x)[:, None], up[:, None]
+    T[..., :3, 3], T[..., 3, 3] = T_B_S[None, :, :3, 3], 1.0
+    return T
+
+
 def shape_features(T_world_object: np.ndarray, T_B_S: np.ndarray) -> np.ndarray:
     """Conditioning of P_shape,k (Eq. 11): each frame's relation to its ground patch, (N, K, 4)."""
     T_world_S = np.einsum("nij,kjl->nkil", T_world_object, T_B_S)

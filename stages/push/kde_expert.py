@@ -154,7 +154,9 @@ class ConditionalKDE(BaseEstimator):
             default is a placeholder: each expert's conditioning space needs its own.
         y_bandwidth: standard deviation of the outcome kernel, a scalar or one per
             outcome dimension; the default is a placeholder for per-step motions
-            ``(roll, pitch, yaw, x, y, z)``.
+            ``(roll, pitch, yaw, x, y, z)``. An infinite bandwidth leaves the density
+            flat along that dimension: it is the marginal density of the others, for an
+            expert that has nothing to say about that part of the outcome.
         n_neighbours: how many training points nearest to ``x`` (in conditioning
             space scaled by ``x_bandwidth``) form the conditional density; their
             weights are normalised among themselves and the prior. Every conditional
@@ -211,14 +213,15 @@ class ConditionalKDE(BaseEstimator):
         self.tree_ = cKDTree(X_cond / self.x_bandwidth_)
         self.Y_ = Y.copy()
         self.half_precision_ = 0.5 / self.y_bandwidth_**2
-        self.log_norm_ = -np.sum(np.log(self.y_bandwidth_)) - 0.5 * Y.shape[1] * np.log(_TWO_PI)
+        judged = np.isfinite(self.y_bandwidth_)
+        self.log_norm_ = -np.sum(np.log(self.y_bandwidth_[judged])) - 0.5 * judged.sum() * np.log(_TWO_PI)
         self.log_floor_ = self.log_norm_ - 0.5 * self.floor_distance**2
         # The prior: no motion, with the root-mean-square spread of all outcomes (never narrower
         # than one kernel). Not their mean, which carries the training pushes' direction.
         self.prior_mean_ = np.zeros(Y.shape[1])
         prior_sd = np.maximum(np.sqrt(np.mean(Y**2, axis=0)), self.y_bandwidth_)
         self.prior_half_precision_ = 0.5 / prior_sd**2
-        self.prior_log_norm_ = -np.sum(np.log(prior_sd)) - 0.5 * Y.shape[1] * np.log(_TWO_PI)
+        self.prior_log_norm_ = -np.sum(np.log(prior_sd[judged])) - 0.5 * judged.sum() * np.log(_TWO_PI)
         self.log_prior_count_ = -0.5 * self.prior_distance**2
         return self
 
@@ -289,7 +292,13 @@ class ConditionalKDE(BaseEstimator):
     ) -> np.ndarray:
         """Draws ``(n, d_y)`` outcomes: a neighbour by weight plus Gaussian kernel noise, or, with
         the prior's share, a draw from the prior. Angle dimensions are wrapped to ``(-pi, pi]``.
+
+        Raises:
+            ValueError: the density is flat along some dimension (an infinite bandwidth), so
+                there is nothing to draw there.
         """
+        if not np.all(np.isfinite(self.y_bandwidth_)):
+            raise ValueError(f"cannot sample outcomes along dimensions of infinite bandwidth {self.y_bandwidth_}")
         rng = np.random.default_rng(rng)
         k = len(conditioned.outcomes)
         shares = np.append(conditioned.weights, np.exp(conditioned.prior_log_weight))

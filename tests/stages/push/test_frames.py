@@ -62,3 +62,16 @@ def test_shape_frames_sit_on_the_object(name, count):
     positions = frames.shape_frames(model)[:, :3, 3]
     assert len(positions) == count
     assert np.all(np.abs(positions) <= model.half_extents() + 1e-9)
+
+
+@pytest.mark.parametrize("tilt", [0.0, 0.4, np.pi / 2])
+def test_levelled_frames_point_up_wherever_the_object_is_tilted(tilt):
+    model = load_object("cylinder")
+    T = se3.from_euler6(np.array([[tilt, 0.2, 0.7, 0.1, 0.0, 0.05]]))
+    T_B_S = frames.shape_frames(model)
+    levelled = frames.levelled_frames(T, T_B_S)[0]
+    world = T[0] @ levelled
+    np.testing.assert_allclose(world[:, :3, 2], np.broadcast_to([0.0, 0.0, 1.0], (len(T_B_S), 3)), atol=1e-12)
+    np.testing.assert_allclose(levelled[:, :3, :3].swapaxes(1, 2) @ levelled[:, :3, :3],
+                               np.broadcast_to(np.eye(3), (len(T_B_S), 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(levelled[:, :3, 3], T_B_S[:, :3, 3])

@@ -321,3 +321,17 @@ def test_a_small_training_set_pads_to_the_neighbour_count_and_still_stacks():
     big = fitted(*tiny_set(n=10), n_neighbours=5)
     stacked = concatenate([conditioned, big.condition(X[0])])
     assert log_density(stacked, np.stack([y, y]))[0, 0] == pytest.approx(expected)
+
+
+def test_an_infinite_bandwidth_leaves_the_marginal_density_of_the_other_dimensions():
+    """What the shape experts rely on: flat along the outcomes they have nothing to say about."""
+    rng = np.random.default_rng(4)
+    X, Y = rng.normal(size=(30, 2)), rng.normal(0.0, 0.02, size=(30, 2))
+    both = ConditionalKDE(x_bandwidth=X_BANDWIDTH, y_bandwidth=[0.01, np.inf], angle_dims=()).fit(X, Y)
+    first = ConditionalKDE(x_bandwidth=X_BANDWIDTH, y_bandwidth=[0.01], angle_dims=()).fit(X, Y[:, :1])
+    candidates = np.column_stack([rng.normal(0.0, 0.03, 8), rng.normal(0.0, 5.0, 8)])
+    for x in X[:3] + 0.1:
+        np.testing.assert_allclose(both.log_density(both.condition(x), candidates),
+                                   first.log_density(first.condition(x), candidates[:, :1]))
+    with pytest.raises(ValueError, match="infinite bandwidth"):
+        both.sample(both.condition(X[0]), 3, rng=0)

@@ -80,6 +80,20 @@ def test_multi_expert_beats_static_on_held_out_pushes(boxes):
     assert np.mean(learned) < np.mean(static)
 
 
+def test_shape_experts_do_not_hold_a_pushed_box_back(boxes):
+    """The table says nothing of how far a part slides. Shape experts that judged sliding too
+    held the predicted box to a quarter of what the global and local experts alone predict,
+    while the finger sank into it."""
+    def travel(experts, trial):
+        predicted = ExpertPredictor(experts=experts).fit(boxes[:12]).predict_trajectory(
+            trial.model, trial.T_world_object[0], trial.finger)
+        return np.linalg.norm(predicted[-1, :2, 3] - predicted[0, :2, 3])
+
+    with_shape = [travel(("global", "local", "shape"), trial) for trial in boxes[12:]]
+    without = [travel(("global", "local"), trial) for trial in boxes[12:]]
+    assert np.mean(with_shape) > 0.8 * np.mean(without) > 0.02
+
+
 def test_expert_predictions_repeat_exactly(boxes):
     predictor = ExpertPredictor().fit(boxes[:8])
     trial = boxes[9]
