@@ -4,7 +4,9 @@
 (Eqs. 10, 12). Each expert is a conditional KDE (`kde_expert`) over the one-step motion of its own
 frame: the object frame B for the global expert, the contact frame B^l for the local expert, and
 the shape frames B^{S_k} for the shape experts, which share one density learned from all shape
-frames of the training objects, so that it transfers to the frames of a new shape. A candidate
+frames of the training objects, so that it transfers to the frames of a new shape. The shape
+experts judge only what the table constrains, tilt, lift and sink (ours: the paper does not say
+which parts of the motion they judge; see `training_samples`). A candidate
 object motion T^{B_t,B_{t+1}} is mapped into each expert's frame by the similarity transforms of
 Eqs. (8b) and (12), and the product is maximised by differential evolution over its 6 numbers.
 """

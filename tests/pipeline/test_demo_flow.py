@@ -126,9 +126,9 @@ def test_reprocessing_from_recordings_skips_simulation(first_run, tmp_path):
 def test_dask_runner_gives_the_same_tables(first_run, tmp_path, monkeypatch):
     monkeypatch.setenv("DEXTER_HOME", str(tmp_path / "fresh-home"))  # nothing cached: really compute
     dasked = tmp_path / "dask"
-    # The push tables are what is compared; the grasp steps would only add minutes.
-    run_flow("demo", demo_config("plan_grasps=false", "real_grasps=false"), dasked, runner="dask", workers=2,
-             show_progress=False)
+    # The push tables are what is compared; the grasps would only add minutes.
+    run_flow("demo", demo_config("grasps=false", "plan_grasps=false", "real_grasps=false"), dasked,
+             runner="dask", workers=2, show_progress=False)
     assert not any(stage["cache_hit"] for stage in manifest(dasked)["stages"].values())
     for table in ("push_steps", "trials", "prediction_errors", "push_results", "push_summary"):
         pd.testing.assert_frame_equal(pd.read_parquet(dasked / "tables" / f"{table}.parquet"),
