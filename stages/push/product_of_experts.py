@@ -22,8 +22,9 @@ the optimum of a product of two 6-D Gaussians is found to within 0.22 of the
 product's standard deviation per coordinate (median over 40 cases; 0.16 with 30
 members and 12 generations), and on 15 held-out polyflap pushes the open-loop error
 did not grow (E_av^norm 0.47 against 0.53 with the larger search: the experts, not
-the search, limit the prediction; measured while the shape experts still judged sliding). On
-box pushes the larger search finds the same steps, its log product higher by 0.0–0.3 nats.
+the search, limit the prediction). Both were measured while the shape experts still judged
+sliding; then, on box pushes, a search of 90 members and 100 generations raised a step's log
+product by only 0.0–0.3 nats.
 """
 
 from __future__ import annotations
