@@ -86,7 +86,7 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
     validation = [path for output in ctx.wait(judge("validation", False), label="judge") for path in output.values()]
     calibration = ctx.run("calibrate-contexts", calibrate,
                           {"false_creation_rate": config.false_creation_rate, "max_visit": config.pushes_per_visit},
-                          {"judged": validation})
+                          {**data, "judged": validation})
     contexts = {"calibration": [calibration["models/contexts.json"]]}
     visits = visit_ids(config)
     common = {"params": params, "n_points": config.n_points, "seed": config.seed}

@@ -6,19 +6,23 @@ after it, the posterior follows the push's evidence (`stages.push.contexts`). Wh
 the visit's pushes is unlikely under every module, a module is created for the visit from what
 transfers from the most probable module then, the context whose predictions came nearest
 (`stages.push.modules.transferred_module`), and every later push of the visit refines it. A
-module explains the visit when its mean log likelihood per window of contact over the visit is
-at least its threshold, the level its own context's held-out pushes fall below only at
-the chosen false creation rate. No module fits when none of the modules the mixture predicts
-with (those of posterior at least `contexts.PLAUSIBLE`) explains the visit. Judging every plausible
-module, not only the most probable one, keeps a context from being duplicated when another
-module briefly leads the posterior: the visit is new only if its own module, whichever it is,
-rejects it too, which its threshold makes as rare as the chosen false creation rate. The price:
-a plausible module of loose threshold (an imprecise one, or a created one judged on few pushes)
-explains almost any visit, so creation waits until the posterior rules it out. Otherwise the
-most probable module is refined with the push when the learner is confident of it and it
-explains the visit itself, so a known context grows rather than being duplicated, and a module
-that leads the posterior only because the visit's own module is imprecise (a created one of few
-pushes) is not refined with another context's pushes.
+module explains the visit when its mean log likelihood per steady window (of contact, the object
+not tumbling: `contexts.steady_windows`) over the visit is at least its threshold, the level its
+own context's held-out pushes fall below only at the chosen false creation rate. No module fits
+when none of the modules the mixture predicts with (those of posterior at least
+`contexts.PLAUSIBLE`) explains the visit. Judging every plausible module, not only the most
+probable one, keeps a context from being duplicated when another module briefly leads the
+posterior: the visit is new only if its own module, whichever it is, rejects it too, which its
+threshold makes as rare as the chosen false creation rate. The price: a plausible module of
+loose threshold (an imprecise one, or a created one judged on few pushes) explains almost any
+visit, so creation waits until the posterior rules it out.
+
+A known module learns a visit's pushes only when the visit ends (`end_visit`), if the learner is
+confident of it then and it explains the whole visit itself. Refined push by push, a known
+module would learn a new object's first pushes before the evidence that the object is new is in,
+and judge the rest of the visit by what it had learned from them. And a module that leads the
+posterior only because the visit's own module is imprecise (a created one of few pushes) is not
+refined with another context's pushes.
 """
 
 from __future__ import annotations
@@ -28,12 +32,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from stages.push.contexts import PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path
+from stages.push.contexts import (PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path,
+                                  steady_windows)
 from stages.push.modules import Module, transferred_module
 from stages.push.trials import PushTrial
 from stages.push.windows import window_contact, window_residuals
 
-REFINE_CONFIDENCE = 0.9  # a push refines the most probable module only when it is at least this sure
+REFINE_CONFIDENCE = 0.9  # a visit refines the most probable module only when it is at least this sure
 CREATED_PRIOR = 0.999  # the visit's belief in the module just created for it
 MIN_HELD_OUT = 3  # pushes a created module is judged on before it is calibrated on its own
 
@@ -56,6 +61,8 @@ class Decision:
         created_from: the module a module created on this push transferred from.
         contact_windows: windows of the push in which the finger touched the object, the ones
             that are evidence (a push that misses the object tells nothing about its context).
+        steady_windows: of those, the windows in which the object did not tumble, the evidence
+            of novelty.
     """
 
     modules: tuple[str, ...]
@@ -68,6 +75,7 @@ class Decision:
     explained_by: str = ""
     created_from: str = ""
     contact_windows: int = 0
+    steady_windows: int = 0
 
 
 def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
@@ -102,14 +110,42 @@ class SelfExtendingLearner:
         self.params = params
         self.created = 0
         self._held_out: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        self.visit_trials: list[PushTrial] = []
         self.new_visit()
 
     def new_visit(self) -> None:
-        """A new object is in front of the robot: the posterior starts uniform again."""
+        """A new object is in front of the robot: the last visit ends (`end_visit`) and the
+        posterior starts uniform again."""
+        if self.visit_trials:
+            self.end_visit()
         self.log_prior = np.full(len(self.modules), -np.log(len(self.modules)))
-        self.visit_trials: list[PushTrial] = []
-        self.visit_windows: list[np.ndarray] = []  # per push, (M, windows of contact) log likelihoods
+        self.visit_trials = []
+        self.visit_windows: list[np.ndarray] = []  # per push, (M, steady windows) log likelihoods
+        self.visit_residuals: list[tuple[np.ndarray, np.ndarray]] = []  # per push, (M, W, 6) and steady windows
         self.visit_module: str | None = None  # the module created in this visit
+        self.visit_explained_by_best = False  # the most probable module explains the visit so far
+
+    def end_visit(self) -> str | None:
+        """The object is taken away: the most probable module learns the visit's pushes if the
+        learner is confident of it and it explains the visit (a created module already has).
+
+        Returns:
+            The module refined, if any.
+        """
+        trials, self.visit_trials = self.visit_trials, []
+        if not trials or self.visit_module is not None:
+            return None
+        best = int(np.argmax(self.log_prior))
+        if np.exp(self.log_prior[best]) < REFINE_CONFIDENCE or not self.visit_explained_by_best:
+            return None
+        module = self.modules[best]
+        if module.origin == "created":  # judged on pushes it has not learned from
+            self._held_out.setdefault(module.name, []).extend((r[best], s) for r, s in self.visit_residuals)
+            self._calibrate(module.name)
+        for trial in trials:
+            module = module.refined(trial)
+        self.modules[best] = module
+        return module.name
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -134,43 +170,44 @@ class SelfExtendingLearner:
                          for m, r in zip(self.modules, residuals)]), residuals
 
     def observe(self, trial: PushTrial) -> Decision:
-        """Take in one observed push: update the posterior, then create a module, refine one, or
-        leave the library as it is."""
+        """Take in one observed push: update the posterior, then create a module, refine the
+        visit's created one, or leave the library as it is until the visit ends."""
         names = self.names
         L, residuals = self.log_likelihoods(trial)
         contact = window_contact(trial, self.finger_radius)
+        steady = steady_windows(trial, contact)
         posterior = posterior_path(contact_evidence(L, contact), self.log_prior, self.calibration.temperature)
         self.log_prior = np.log(np.maximum(posterior[-1], 1e-300))
         self.visit_trials.append(trial)
         best = int(np.argmax(posterior[-1]))
         novelty = threshold = np.nan
         explained_by = ""
-        best_explains = True  # nothing contradicts the most probable module before any contact
+        refined = None
         if self.visit_module is None:  # does any plausible module explain this visit well enough?
-            self.visit_windows.append(L[:, contact])
+            self.visit_windows.append(L[:, steady])
+            self.visit_residuals.append((residuals, steady))
             windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
+            self.visit_explained_by_best = True  # nothing contradicts it before any steady window
             if windows.shape[1]:
                 means = windows.mean(axis=1)
                 thresholds = np.array([self.calibration.threshold(n, len(self.visit_trials)) for n in names])
                 closest = closest_explanation(means, thresholds, posterior[-1])
                 novelty, threshold, explained_by = float(means[closest]), float(thresholds[closest]), names[closest]
-                best_explains = bool(means[best] >= thresholds[best])
-        refined = None
+                self.visit_explained_by_best = bool(means[best] >= thresholds[best])
         created = bool(novelty < threshold)
         if created:
             identified = self._create(posterior[-1])
+        elif self.visit_module is not None:  # the visit's own module learns each push
+            identified = refined = self.visit_module
+            index = names.index(refined)
+            self._held_out.setdefault(refined, []).append((residuals[index], steady))
+            self._calibrate(refined)
+            self.modules[index] = self.modules[index].refined(trial)
         else:
-            identified = self.visit_module or names[best]
-            if self.visit_module is not None or (posterior[-1][best] >= REFINE_CONFIDENCE and best_explains):
-                refined = identified
-                index = self.names.index(refined)
-                if self.modules[index].origin == "created":  # judged on a push it has not learned from
-                    self._held_out.setdefault(refined, []).append((residuals[names.index(refined)], contact))
-                    self._calibrate(refined)
-                self.modules[index] = self.modules[index].refined(trial)
+            identified = names[best]
         created_from = self.modules[-1].sources[0] if created else ""
         return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from,
-                        int(contact.sum()))
+                        int(contact.sum()), int(steady.sum()))
 
     def _calibrate(self, created: str) -> None:
         """A created module gets its own density and thresholds once it has been judged on

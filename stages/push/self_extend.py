@@ -26,7 +26,7 @@ from stages.common.parquet_io import write_table
 from stages.common.rerun_log import Recording
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_explanation,
                                   contact_evidence, fit_temperature, held_out_likelihoods, posterior_path,
-                                  steps_to_identify, visit_thresholds)
+                                  steady_windows, steps_to_identify, visit_thresholds)
 from stages.push.learner import SelfExtendingLearner
 from stages.push.library_stages import object_of, trials_of
 from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
@@ -38,14 +38,16 @@ from stages.push.windows import WINDOW_STEPS, window_contact
 def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_visit: int) -> dict:
     """Stage `calibrate-contexts`: from the validation pushes, each module's residual density (and
     a pooled one for created modules), the posterior's temperature and the novelty thresholds (per
-    module, the `false_creation_rate` prediction bound of its mean log likelihood per window of
-    contact over visits of 1 … `max_visit` of its own object's pushes). A push is judged by its
+    module, the `false_creation_rate` prediction bound of its mean log likelihood per steady
+    window over visits of 1 … `max_visit` of its own object's pushes). A push is judged by its
     own module's density fitted without it. Writes `models/contexts.json`,
     `tables/self_extend_validation.parquet` (one row per validation push) and
     `tables/self_extend_thresholds.parquet`."""
     parts = [joblib.load(path) for path in inputs["judged"]]
     names = parts[0]["modules"]
     pushes = [push for part in parts for push in part["pushes"]]
+    trials = {t.trial: t for t in trials_of(inputs, "validation")}
+    steady = [steady_windows(trials[p["trial"]], p["contact"]) for p in pushes]
     truths = [names.index(p["object"]) for p in pushes]
     own = {m: [i for i, t in enumerate(truths) if t == m] for m in range(len(names))}
     densities = {name: ResidualDensity.fit(np.concatenate([pushes[i]["residuals"][m] for i in own[m]]))
@@ -58,21 +60,22 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
             likelihoods[i][m] = L
     evidence = [contact_evidence(L, p["contact"]) for L, p in zip(likelihoods, pushes)]
     temperature, _ = fit_temperature(evidence, truths)
-    thresholds = {name: visit_thresholds([likelihoods[i][m][pushes[i]["contact"]] for i in own[m]], max_visit,
+    thresholds = {name: visit_thresholds([likelihoods[i][m][steady[i]] for i in own[m]], max_visit,
                                          false_creation_rate) for m, name in enumerate(names)}
     pooled = held_out_likelihoods([p["residuals"][t] for p, t in zip(pushes, truths)])
-    thresholds[POOLED] = visit_thresholds([L[p["contact"]] for L, p in zip(pooled, pushes)], max_visit,
-                                          false_creation_rate)
+    thresholds[POOLED] = visit_thresholds([L[s] for L, s in zip(pooled, steady)], max_visit, false_creation_rate)
     calibration = Calibration(densities, thresholds, temperature, false_creation_rate)
     rows = []
-    for L, E, p, truth in zip(likelihoods, evidence, pushes, truths):
+    for L, E, p, truth, evidence_of_novelty in zip(likelihoods, evidence, pushes, truths, steady):
         posterior = posterior_path(E, temperature=temperature)
         best = int(posterior[-1].argmax())
         row = {"object": p["object"], "trial": p["trial"], "identified": names[best], "correct": best == truth,
                "steps_to_identify": steps_to_identify(posterior, truth), "posterior_true": float(posterior[-1][truth]),
-               "novelty": np.nan, "threshold": np.nan, "explained_by": "", "would_create": False}
-        if p["contact"].any():
-            means, limits = L[:, p["contact"]].mean(axis=1), np.array([calibration.threshold(n, 1) for n in names])
+               "novelty": np.nan, "threshold": np.nan, "explained_by": "", "would_create": False,
+               "steady_windows": int(evidence_of_novelty.sum())}
+        if evidence_of_novelty.any():
+            means = L[:, evidence_of_novelty].mean(axis=1)
+            limits = np.array([calibration.threshold(n, 1) for n in names])
             closest = closest_explanation(means, limits, posterior[-1])
             row.update(novelty=float(means[closest]), threshold=float(limits[closest]), explained_by=names[closest],
                        would_create=bool(means[closest] < limits[closest]))
@@ -112,6 +115,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
         order = 0
         for visit, ids in enumerate(visits):
             learner.new_visit()
+            first_row = len(rows)
             for index, trial_id in enumerate(ids):
                 trial = by_id[trial_id]
                 cloud = trial.model.sample_points(n_points, np.random.default_rng(seed))
@@ -126,6 +130,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                              "novelty": decision.novelty, "threshold": decision.threshold,
                              "explained_by": decision.explained_by, "created_from": decision.created_from,
                              "contact_windows": decision.contact_windows,
+                             "steady_windows": decision.steady_windows,
                              "modules": len(learner.modules),
                              "weight_top": max(weights_before.values()),
                              "module_before": max(weights_before, key=weights_before.get),
@@ -138,6 +143,11 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                                       for name, p in zip(decision.modules, posterior))
                 _log_push(rec, order, trial, predicted, decision)
                 order += 1
+            refined = learner.end_visit()
+            if refined:
+                for row in rows[first_row:]:
+                    row["refined"] = refined
+                rec.text("events", f"visit {visit} ends: refined {refined} with its {len(ids)} pushes", level="INFO")
     write_table(pd.DataFrame(rows), out_dir / "parts" / "learner.parquet", "self_extend_learner")
     write_table(pd.DataFrame(posteriors), out_dir / "tables" / "self_extend_posteriors.parquet",
                 "self_extend_posteriors")

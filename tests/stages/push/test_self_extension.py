@@ -11,7 +11,8 @@ from scipy.spatial.transform import Rotation
 from schemas.errors import InputError
 from stages.common import se3
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
-                                  held_out_likelihoods, posterior_path, steps_to_identify, visit_thresholds)
+                                  held_out_likelihoods, posterior_path, steady_windows, steps_to_identify,
+                                  visit_thresholds, window_tumble)
 from stages.push.exploration import (Spread, disagreement, divergences, expected_information, finger_travel,
                                      outcome_likelihoods, policy_comparison, run_session)
 from stages.push.learner import SelfExtendingLearner, blend
@@ -168,13 +169,16 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     learner.new_visit()
     for trial in pushes["turns"][8:10]:
         decision = learner.observe(trial)
-        assert not decision.created and decision.identified == "turns"
-    assert len(learner.modules) == 3 and len(learner.modules[1].trials) > 4  # refined, not duplicated
-    learner.new_visit()
+        assert not decision.created and decision.identified == "turns" and decision.refined is None
+    assert len(learner.modules[1].trials) == 4  # a known module waits for the visit's end
+    learner.new_visit()  # which the next visit's start is
+    assert len(learner.modules) == 3 and len(learner.modules[1].trials) == 6  # refined, not duplicated
     density = learner.calibration.densities["new-1"]
     again = learner.observe(pushes["veers"][4])  # the new context, met again, is known now
-    assert not again.created and again.identified == "new-1" == again.refined
+    assert not again.created and again.identified == "new-1" and again.refined is None
+    assert learner.end_visit() == "new-1" and len(learner.modules[2].trials) == 5
     assert learner.calibration.densities["new-1"] != density  # judged on one more push it had not learned from
+    assert learner.end_visit() is None  # the visit has ended already
 
 
 def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_the_module_rejecting_it(
@@ -186,7 +190,7 @@ def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_th
     learner.log_prior = np.log([0.95, 0.05])  # confident of "slides" before the push, nearly unmoved by it
     decision = learner.observe(pushes["slides"][8])
     assert not decision.created and decision.explained_by == "turns" and decision.threshold == -1e9
-    assert decision.identified == "slides" and decision.refined is None and len(learner.modules[0].trials) == 4
+    assert decision.identified == "slides" and learner.end_visit() is None and len(learner.modules[0].trials) == 4
     learner = SelfExtendingLearner(library, judged)
     learner.log_prior = np.log([1 - 1e-5, 1e-5])  # "turns" all but ruled out: nothing plausible explains it
     decision = learner.observe(pushes["slides"][8])
@@ -207,18 +211,49 @@ def test_a_push_that_misses_the_object_is_no_evidence(library, calibration, push
     assert np.isnan(decision.novelty) and np.allclose(decision.posterior, decision.posterior[0])
 
 
+def tumbling_push(trial: PushTrial, from_step: int, degrees_per_step: float) -> PushTrial:
+    """The push with the box also tipping about the horizontal y axis from `from_step` on."""
+    tilt = np.radians(degrees_per_step) * np.clip(np.arange(STEPS) - from_step, 0, None)
+    turn = np.repeat(np.eye(4)[None], STEPS, axis=0)
+    turn[:, :3, :3] = Rotation.from_rotvec(tilt[:, None] * [0.0, 1.0, 0.0]).as_matrix()
+    return PushTrial(trial.trial, trial.model, trial.T_world_object @ turn, trial.finger, trial.T_world_object_true)
+
+
+def test_windows_in_which_the_object_tumbles_are_no_evidence_of_novelty(pushes):
+    trial = pushes["turns"][0]  # turning about the vertical 0.02 rad (1.1°) a step: 17° a window
+    contact = window_contact(trial, 0.01)
+    assert np.allclose(window_tumble(trial), 0.0, atol=0.5) and np.array_equal(steady_windows(trial, contact), contact)
+    tipped = tumbling_push(trial, WINDOW_STEPS, 0.5)  # 7.5° a window about y, in the second window
+    assert np.allclose(window_tumble(tipped), [0.0, 7.5], atol=0.5)
+    assert steady_windows(tipped, contact).tolist() == [True, False]
+    assert not steady_windows(tipped, np.zeros(2, dtype=bool)).any()  # without contact, no evidence either
+
+
+def test_a_known_module_learns_a_visit_only_if_it_explains_it_all(library, calibration, pushes):
+    learner = SelfExtendingLearner(library, calibration)
+    for trial in pushes["slides"][8:10]:
+        decision = learner.observe(trial)
+        assert decision.identified == "slides" and decision.refined is None
+    assert learner.end_visit() == "slides" and len(learner.modules[0].trials) == 6
+    judged = Calibration(calibration.densities, {**calibration.thresholds, "slides": (1e9, 1e9)},
+                         temperature=1e-4, rate=calibration.rate)
+    learner = SelfExtendingLearner(library, judged)
+    learner.log_prior = np.log([0.95, 0.05])  # sure of "slides", which rejects the visit; "turns" explains it
+    assert not learner.observe(pushes["slides"][8]).created
+    assert learner.end_visit() is None and [len(m.trials) for m in learner.modules] == [4, 4]
+
+
 def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
     learner = SelfExtendingLearner(library, calibration)
     trial = pushes["turns"][8]
     first = learner.predict(trial)  # uniform: a blend of both modules
     learner.observe(trial)
     assert learner.weights()[1] > 0.99
-    second = learner.predict(trial)
-    own = learner.modules[1].predictor  # "turns", refined with the push it was sure of
-    assert len(learner.modules[1].trials) == 5
-    assert np.allclose(second, own.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger))
+    second = learner.predict(trial)  # "turns" alone, as trained: the visit has not ended
     both = [m.predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger) for m in library]
+    assert np.allclose(second, both[1])
     assert np.allclose(first, blend(both, [0.5, 0.5]))
+    assert learner.end_visit() == "turns" and len(learner.modules[1].trials) == 5
 
 
 def test_transferred_module_learns_local_experts_from_the_library(library, pushes):
