@@ -189,8 +189,8 @@ class Calibration:
 
     def calibrated(self, module: str, residuals: list[np.ndarray], steady: list[np.ndarray]) -> "Calibration":
         """With a module's own density and thresholds, from its residuals on pushes it had not
-        learned from (a created module's, on the later pushes of the visit that made it) and
-        their steady windows."""
+        learned from (a created module's, each of its pushes by the module refitted without it)
+        and their steady windows."""
         density = ResidualDensity.fit(np.concatenate(residuals))
         windows = [L[s] for L, s in zip(held_out_likelihoods(residuals), steady)]
         longest = len(self.thresholds[POOLED])

@@ -34,13 +34,12 @@ from scipy.spatial.transform import Rotation
 
 from stages.push.contexts import (PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path,
                                   steady_windows)
-from stages.push.modules import Module, transferred_module
+from stages.push.modules import Module, fit_predictor, transferred_module
 from stages.push.trials import PushTrial
 from stages.push.windows import window_contact, window_residuals
 
 REFINE_CONFIDENCE = 0.9  # a visit refines the most probable module only when it is at least this sure
 CREATED_PRIOR = 0.999  # the visit's belief in the module just created for it
-MIN_HELD_OUT = 3  # pushes a created module is judged on before it is calibrated on its own
 
 
 @dataclass(frozen=True)
@@ -109,7 +108,6 @@ class SelfExtendingLearner:
         self.finger_radius = finger_radius
         self.params = params
         self.created = 0
-        self._held_out: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         self.visit_trials: list[PushTrial] = []
         self.new_visit()
 
@@ -121,30 +119,33 @@ class SelfExtendingLearner:
         self.log_prior = np.full(len(self.modules), -np.log(len(self.modules)))
         self.visit_trials = []
         self.visit_windows: list[np.ndarray] = []  # per push, (M, steady windows) log likelihoods
-        self.visit_residuals: list[tuple[np.ndarray, np.ndarray]] = []  # per push, (M, W, 6) and steady windows
         self.visit_module: str | None = None  # the module created in this visit
         self.visit_explained_by_best = False  # the most probable module explains the visit so far
 
     def end_visit(self) -> str | None:
         """The object is taken away: the most probable module learns the visit's pushes if the
-        learner is confident of it and it explains the visit (a created module already has).
+        learner is confident of it and it explains the visit (a module created in the visit has
+        learned them already). A created module is then judged anew on its pushes
+        (`_cross_validate`).
 
         Returns:
-            The module refined, if any.
+            The known module refined, if any.
         """
         trials, self.visit_trials = self.visit_trials, []
-        if not trials or self.visit_module is not None:
+        if not trials:
+            return None
+        if self.visit_module is not None:
+            self._cross_validate(self.visit_module)
             return None
         best = int(np.argmax(self.log_prior))
         if np.exp(self.log_prior[best]) < REFINE_CONFIDENCE or not self.visit_explained_by_best:
             return None
         module = self.modules[best]
-        if module.origin == "created":  # judged on pushes it has not learned from
-            self._held_out.setdefault(module.name, []).extend((r[best], s) for r, s in self.visit_residuals)
-            self._calibrate(module.name)
         for trial in trials:
             module = module.refined(trial)
         self.modules[best] = module
+        if module.origin == "created":
+            self._cross_validate(module.name)
         return module.name
 
     @property
@@ -173,7 +174,7 @@ class SelfExtendingLearner:
         """Take in one observed push: update the posterior, then create a module, refine the
         visit's created one, or leave the library as it is until the visit ends."""
         names = self.names
-        L, residuals = self.log_likelihoods(trial)
+        L, _ = self.log_likelihoods(trial)
         contact = window_contact(trial, self.finger_radius)
         steady = steady_windows(trial, contact)
         posterior = posterior_path(contact_evidence(L, contact), self.log_prior, self.calibration.temperature)
@@ -185,7 +186,6 @@ class SelfExtendingLearner:
         refined = None
         if self.visit_module is None:  # does any plausible module explain this visit well enough?
             self.visit_windows.append(L[:, steady])
-            self.visit_residuals.append((residuals, steady))
             windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
             self.visit_explained_by_best = True  # nothing contradicts it before any steady window
             if windows.shape[1]:
@@ -200,8 +200,6 @@ class SelfExtendingLearner:
         elif self.visit_module is not None:  # the visit's own module learns each push
             identified = refined = self.visit_module
             index = names.index(refined)
-            self._held_out.setdefault(refined, []).append((residuals[index], steady))
-            self._calibrate(refined)
             self.modules[index] = self.modules[index].refined(trial)
         else:
             identified = names[best]
@@ -209,15 +207,23 @@ class SelfExtendingLearner:
         return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from,
                         int(contact.sum()), int(steady.sum()))
 
-    def _calibrate(self, created: str) -> None:
-        """A created module gets its own density and thresholds once it has been judged on
-        `MIN_HELD_OUT` pushes it had not learned from (in any visit), and they follow it as it is
-        judged on more; until then it is judged by the pooled ones. A module of few pushes predicts
-        less precisely than a trained one, and holding it to the trained modules' standard would
-        duplicate its context at the next visit."""
-        held_out = self._held_out[created]
-        if len(held_out) >= MIN_HELD_OUT:
-            self.calibration = self.calibration.calibrated(created, [r for r, _ in held_out], [c for _, c in held_out])
+    def _cross_validate(self, created: str) -> None:
+        """A created module's own density and thresholds, from its residuals on each of its pushes
+        by the module refitted without that push. A module of few pushes predicts less precisely
+        than a trained one: held to the trained modules' standard (the pooled calibration, which
+        judges it until it has two pushes with steady windows), its own object's next visit would
+        look new."""
+        module = self.modules[self.names.index(created)]
+        if len(module.trials) < 2:
+            return
+        residuals, steady = [], []
+        for i, trial in enumerate(module.trials):
+            others = module.trials[:i] + module.trials[i + 1:]
+            residuals.append(window_residuals(fit_predictor(others, module.transfer, module.predictor.get_params()),
+                                              trial))
+            steady.append(steady_windows(trial, window_contact(trial, self.finger_radius)))
+        if sum(s.any() for s in steady) >= 2:
+            self.calibration = self.calibration.calibrated(created, residuals, steady)
 
     def _create(self, posterior: np.ndarray) -> str:
         """Add a module for the visit, learned from its pushes so far and transferring from the

@@ -165,8 +165,9 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     assert not any(d.created for d in decisions[1:])
     assert all(d.identified == "new-1" == d.refined for d in decisions[1:])
     assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 4
-    assert "new-1" in learner.calibration.densities  # judged on the three pushes after its first
+    assert "new-1" not in learner.calibration.densities  # judged by the pooled calibration until the visit ends
     learner.new_visit()
+    assert "new-1" in learner.calibration.densities  # each of its 4 pushes judged by it refitted without the push
     for trial in pushes["turns"][8:10]:
         decision = learner.observe(trial)
         assert not decision.created and decision.identified == "turns" and decision.refined is None
@@ -177,7 +178,7 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     again = learner.observe(pushes["veers"][4])  # the new context, met again, is known now
     assert not again.created and again.identified == "new-1" and again.refined is None
     assert learner.end_visit() == "new-1" and len(learner.modules[2].trials) == 5
-    assert learner.calibration.densities["new-1"] != density  # judged on one more push it had not learned from
+    assert learner.calibration.densities["new-1"] != density  # judged on its 5 pushes now
     assert learner.end_visit() is None  # the visit has ended already
 
 
