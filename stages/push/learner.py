@@ -140,10 +140,7 @@ class SelfExtendingLearner:
         best = int(np.argmax(self.log_prior))
         if np.exp(self.log_prior[best]) < REFINE_CONFIDENCE or not self.visit_explained_by_best:
             return None
-        module = self.modules[best]
-        for trial in trials:
-            module = module.refined(trial)
-        self.modules[best] = module
+        module = self.modules[best] = self.modules[best].refined(trials)
         if module.origin == "created":
             self._cross_validate(module.name)
         return module.name
@@ -200,7 +197,7 @@ class SelfExtendingLearner:
         elif self.visit_module is not None:  # the visit's own module learns each push
             identified = refined = self.visit_module
             index = names.index(refined)
-            self.modules[index] = self.modules[index].refined(trial)
+            self.modules[index] = self.modules[index].refined([trial])
         else:
             identified = names[best]
         created_from = self.modules[-1].sources[0] if created else ""

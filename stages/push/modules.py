@@ -49,9 +49,9 @@ class Module:
     origin: str = "trained"
     sources: tuple[str, ...] = ()
 
-    def refined(self, trial: PushTrial) -> "Module":
-        """The module refitted with one more push of its context."""
-        trials = [*self.trials, trial]
+    def refined(self, trials: list[PushTrial]) -> "Module":
+        """The module refitted with more pushes of its context."""
+        trials = [*self.trials, *trials]
         return Module(self.name, fit_predictor(trials, self.transfer, self.predictor.get_params()), trials,
                       self.transfer, self.origin, self.sources)
 
