@@ -114,13 +114,11 @@ class SelfExtendingLearner:
     def new_visit(self) -> None:
         """A new object is in front of the robot: the last visit ends (`end_visit`) and the
         posterior starts uniform again."""
-        if self.visit_trials:
-            self.end_visit()
+        self.end_visit()
         self.log_prior = np.full(len(self.modules), -np.log(len(self.modules)))
         self.visit_trials = []
         self.visit_windows: list[np.ndarray] = []  # per push, (M, steady windows) log likelihoods
         self.visit_module: str | None = None  # the module created in this visit
-        self.visit_explained_by_best = False  # the most probable module explains the visit so far
 
     def end_visit(self) -> str | None:
         """The object is taken away: the most probable module learns the visit's pushes if the
@@ -138,7 +136,9 @@ class SelfExtendingLearner:
             self._cross_validate(self.visit_module)
             return None
         best = int(np.argmax(self.log_prior))
-        if np.exp(self.log_prior[best]) < REFINE_CONFIDENCE or not self.visit_explained_by_best:
+        judged = self._visit_judged(len(trials))
+        explained = judged is None or judged[0][best] >= judged[1][best]  # nothing contradicts it without evidence
+        if np.exp(self.log_prior[best]) < REFINE_CONFIDENCE or not explained:
             return None
         module = self.modules[best] = self.modules[best].refined(trials)
         if module.origin == "created":
@@ -161,17 +161,24 @@ class SelfExtendingLearner:
                                                                      trial.finger) for i in used]
         return trajectories[0] if len(used) == 1 else blend(trajectories, weights[used])
 
-    def log_likelihoods(self, trial: PushTrial) -> tuple[np.ndarray, np.ndarray]:
-        """(M, W) each module's log likelihood of each window of the push, and (M, W, 6) the residuals."""
-        residuals = np.stack([window_residuals(m.predictor, trial) for m in self.modules])
-        return np.stack([self.calibration.density(m.name).log_likelihood(r)
-                         for m, r in zip(self.modules, residuals)]), residuals
+    def log_likelihoods(self, trial: PushTrial) -> np.ndarray:
+        """(M, W) each module's log likelihood of each window of the push."""
+        return np.stack([self.calibration.density(m.name).log_likelihood(window_residuals(m.predictor, trial))
+                         for m in self.modules])
+
+    def _visit_judged(self, pushes: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(M,) each module's mean log likelihood per steady window over the visit so far and (M,)
+        its threshold for a visit of `pushes` pushes; None before any steady window."""
+        windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
+        if not windows.shape[1]:
+            return None
+        return windows.mean(axis=1), np.array([self.calibration.threshold(n, pushes) for n in self.names])
 
     def observe(self, trial: PushTrial) -> Decision:
         """Take in one observed push: update the posterior, then create a module, refine the
         visit's created one, or leave the library as it is until the visit ends."""
         names = self.names
-        L, _ = self.log_likelihoods(trial)
+        L = self.log_likelihoods(trial)
         contact = window_contact(trial, self.finger_radius)
         steady = steady_windows(trial, contact)
         posterior = posterior_path(contact_evidence(L, contact), self.log_prior, self.calibration.temperature)
@@ -183,14 +190,11 @@ class SelfExtendingLearner:
         refined = None
         if self.visit_module is None:  # does any plausible module explain this visit well enough?
             self.visit_windows.append(L[:, steady])
-            windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
-            self.visit_explained_by_best = True  # nothing contradicts it before any steady window
-            if windows.shape[1]:
-                means = windows.mean(axis=1)
-                thresholds = np.array([self.calibration.threshold(n, len(self.visit_trials)) for n in names])
+            judged = self._visit_judged(len(self.visit_trials))
+            if judged is not None:
+                means, thresholds = judged
                 closest = closest_explanation(means, thresholds, posterior[-1])
                 novelty, threshold, explained_by = float(means[closest]), float(thresholds[closest]), names[closest]
-                self.visit_explained_by_best = bool(means[best] >= thresholds[best])
         created = bool(novelty < threshold)
         if created:
             identified = self._create(posterior[-1])

@@ -198,7 +198,7 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     judge = SelfExtendingLearner(library, load_calibration(inputs["calibration"][0]), params["finger_radius"])
     by_id = {t.trial: t for t in trials_of(inputs, "sequence", object)}
     ids = [trial_id for visit in visits for trial_id in visit if trial_id in by_id]
-    evidence = [contact_evidence(judge.log_likelihoods(by_id[i])[0], window_contact(by_id[i], judge.finger_radius))
+    evidence = [contact_evidence(judge.log_likelihoods(by_id[i]), window_contact(by_id[i], judge.finger_radius))
                 for i in ids]
 
     @cache
