@@ -631,13 +631,14 @@ SELF_EXTEND_VALIDATION = table(
         field("steps_to_identify", pa.float64(), "1",
               "steps after which the own module stays the most probable (NaN: not at the end)"),
         field("posterior_true", pa.float64(), "1", "posterior of the own module after the push"),
-        field("novelty", pa.float64(), "1", "mean log likelihood per steady window of the plausible module that "
-              "explains the push best [nats] (NaN: no steady window)"),
-        field("threshold", pa.float64(), "1", "that module's novelty threshold for a one-push visit [nats]"),
+        field("novelty", pa.float64(), "1", "novelty score, −log E_av^norm of the open-loop prediction up to the "
+              "first tumble, of the plausible module that explains the push best (NaN: the object moved too "
+              "little before it tumbled)"),
+        field("threshold", pa.float64(), "1", "that module's novelty threshold for a one-push visit"),
         field("explained_by", pa.string(), "", "that module"),
         field("would_create", pa.bool_(), "", "whether the push alone would make the learner add a module"),
-        field("steady_windows", pa.int32(), "1", "windows of contact in which the object did not tumble "
-              "(the evidence of novelty)"),
+        field("steady_steps", pa.int32(), "1", "steps of the push before the object first tumbles in a window of "
+              "contact (the novelty score's horizon)"),
     ],
 )
 
@@ -655,17 +656,18 @@ SELF_EXTEND_LEARNER = table(
         field("refined", pa.string(), "", "the module the push refined ('' none): a known module learns the "
               "visit's pushes when the visit ends, the visit's created module each push after its creation"),
         field("novelty", pa.float64(), "1",
-              "mean log likelihood per steady window over the visit so far of the plausible module that "
-              "explains it best [nats] (NaN before contact and once the visit has a module of its own)"),
-        field("threshold", pa.float64(), "1", "that module's novelty threshold [nats]; below it in every plausible "
+              "mean novelty score (−log E_av^norm of the open-loop prediction up to the first tumble) of the "
+              "visit's pushes so far under the plausible module that explains them best (NaN before a scored "
+              "push and once the visit has a module of its own)"),
+        field("threshold", pa.float64(), "1", "that module's novelty threshold; below it in every plausible "
               "module, a module is created"),
         field("explained_by", pa.string(), "", "that module ('' when there was no novelty to judge)"),
         field("created_from", pa.string(), "", "the module a module created on the push transferred from "
               "(the most probable then; '' no module created)"),
         field("contact_windows", pa.int32(), "1", "windows of the push in which the finger touched the object "
               "(the push's evidence; 0: it missed the object)"),
-        field("steady_windows", pa.int32(), "1", "of those, the windows in which the object did not tumble "
-              "(the evidence of novelty)"),
+        field("steady_steps", pa.int32(), "1", "steps of the push before the object first tumbles in a window of "
+              "contact (the novelty score's horizon)"),
         field("modules", pa.int32(), "1", "modules in the library after the push"),
         field("weight_top", pa.float64(), "1", "the largest module weight of the mixture that predicted the push"),
         field("module_before", pa.string(), "", "the module of that weight"),

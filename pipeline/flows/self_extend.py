@@ -83,7 +83,7 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
                            {"dataset": dataset, "object": name, "finger_radius": radius, "predict": predict},
                            {**data, **library}) for name in known]
 
-    validation = [path for output in ctx.wait(judge("validation", False), label="judge") for path in output.values()]
+    validation = [path for output in ctx.wait(judge("validation", True), label="judge") for path in output.values()]
     calibration = ctx.run("calibrate-contexts", calibrate,
                           {"false_creation_rate": config.false_creation_rate, "max_visit": config.pushes_per_visit},
                           {**data, "judged": validation})

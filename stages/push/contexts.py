@@ -15,33 +15,27 @@ the motion grows and the noise does not. The residual densities, the posterior's
 and the novelty thresholds are fitted on held-out pushes of the known objects (`Calibration`),
 not set by hand.
 
-Whether a context is new is judged on fewer windows: those of contact in which the object does
-not tumble (`steady_windows`). A tilt, topple or roll changes how the object rests on the table,
-which no module foresees well from the few topples it learned from; such windows measure every
-module's ignorance of topples rather than which context the object is in, and a context whose
-objects often topple (a standing cylinder) would otherwise be judged so loosely that it
-explains any visit. The posterior still weighs them: which module errs least on a topple is
-evidence of the context all the same.
+Whether a context is new is judged otherwise, by the whole push's open-loop error
+(`stages.push.novelty`): windows a second long tell known contexts apart, but hardly a new
+object from a known one that moves like it.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.special import logsumexp
-from scipy.spatial.transform import Rotation
 from scipy.stats import t as student_t
 
-from stages.push.trials import PushTrial
-from stages.push.windows import RESIDUALS, WINDOW_STEPS, window_starts
+from stages.push.novelty import visit_thresholds
+from stages.push.windows import RESIDUALS, WINDOW_STEPS
 
 DEGREES_OF_FREEDOM = 4  # of the Student-t residual density: model errors are heavy-tailed
 TEMPERATURES = tuple(np.geomspace(0.02, 1.0, 21))
 POOLED = "*"  # the calibration's entry for modules it has no held-out pushes of (created ones)
 PLAUSIBLE = 1e-3  # modules less probable than this neither predict in a mixture nor explain a visit
-TUMBLE_DEGREES = 3.0  # a window tumbles when the object turns more than this about a horizontal axis
 
 
 @dataclass(frozen=True)
@@ -96,24 +90,10 @@ def contact_evidence(log_likelihoods: np.ndarray, contact: np.ndarray) -> np.nda
     return np.where(np.asarray(contact, dtype=bool)[None, :], np.asarray(log_likelihoods, dtype=float), 0.0)
 
 
-def window_tumble(trial: PushTrial) -> np.ndarray:
-    """(W,) how far the object turns about a horizontal axis over each window, as observed [deg]
-    (a turn about the vertical, a slide's, is not counted)."""
-    T = trial.T_world_object
-    starts = window_starts(len(trial.finger))
-    turn = T[starts + WINDOW_STEPS, :3, :3] @ np.swapaxes(T[starts, :3, :3], -1, -2)
-    return np.degrees(np.linalg.norm(Rotation.from_matrix(turn).as_rotvec()[:, :2], axis=1))
-
-
-def steady_windows(trial: PushTrial, contact: np.ndarray) -> np.ndarray:
-    """(W,) the windows of `contact` in which the object does not tumble: the evidence of novelty."""
-    return np.asarray(contact, dtype=bool) & (window_tumble(trial) <= TUMBLE_DEGREES)
-
-
 def closest_explanation(means: np.ndarray, thresholds: np.ndarray, posterior: np.ndarray) -> int:
-    """Index of the plausible module (posterior at least `PLAUSIBLE`) whose mean log likelihood
-    per steady window is the most above its novelty threshold; when even it is below, no
-    module explains the pushes. Arguments (M,) each."""
+    """Index of the plausible module (posterior at least `PLAUSIBLE`) whose mean novelty score
+    (`stages.push.novelty`) is the most above its threshold; when even it is below, no module
+    explains the pushes. Arguments (M,) each."""
     return int(np.argmax(np.where(np.asarray(posterior) >= PLAUSIBLE, np.asarray(means) - thresholds, -np.inf)))
 
 
@@ -150,71 +130,53 @@ def held_out_likelihoods(residuals: list[np.ndarray]) -> list[np.ndarray]:
             for i, r in enumerate(residuals)]
 
 
-def visit_thresholds(own_windows: list[np.ndarray], max_pushes: int, rate: float) -> tuple[float, ...]:
-    """Novelty thresholds for visits of 1 … `max_pushes` pushes: the lower `rate` prediction bound
-    of the mean log likelihood per steady window over k new pushes of the module's own context.
-
-    The per-push means of n held-out pushes are taken as normal with unknown mean and spread, so
-    the mean of k new ones lies below x̄ − t_{n−1} · s · √(1/k + 1/n) with probability `rate`:
-    a visit of more pushes strays less from the mean, and a module judged on few pushes (a
-    created one) gets the wider bound its few pushes warrant.
-
-    Args:
-        own_windows: per held-out push, the module's log likelihoods of its steady windows.
-    """
-    means = np.array([np.mean(w) for w in own_windows if len(w)])
-    if len(means) < 2:
-        raise ValueError(f"need at least 2 held-out pushes with steady windows, got {len(means)}")
-    n, centre, spread = len(means), means.mean(), means.std(ddof=1)
-    quantile = student_t.ppf(rate, n - 1)
-    return tuple(float(centre + quantile * spread * np.sqrt(1.0 / k + 1.0 / n)) for k in range(1, max_pushes + 1))
-
-
 @dataclass(frozen=True)
 class Calibration:
     """What the learner judges evidence with, fitted on held-out pushes of the known objects.
 
     Attributes:
         densities: per module name, its window residual density; `POOLED` for any other module.
-        thresholds: per module name, the novelty threshold for visits of 1, 2, … pushes [nats per
-            steady window]; `POOLED` likewise.
+        thresholds: per module name, the novelty threshold of the mean score of visits of 1, 2, …
+            scored pushes (`novelty.visit_thresholds`); `POOLED` likewise.
         temperature: the posterior's weight of one window (`fit_temperature`).
+        spread: the spread of one push's score within a known context, pooled, and its degrees
+            of freedom (`novelty.pooled_spread`), for modules of too few pushes to have their own.
         rate: the false creation rate the thresholds were chosen for.
     """
 
     densities: dict[str, ResidualDensity]
     thresholds: dict[str, tuple[float, ...]]
     temperature: float
+    spread: tuple[float, int]
     rate: float = 0.02
 
-    def calibrated(self, module: str, residuals: list[np.ndarray], steady: list[np.ndarray]) -> "Calibration":
-        """With a module's own density and thresholds, from its residuals on pushes it had not
-        learned from (a created module's, each of its pushes by the module refitted without it)
-        and their steady windows."""
+    def calibrated(self, module: str, residuals: list[np.ndarray], scores: np.ndarray) -> "Calibration":
+        """With a module's own density and thresholds, from its window residuals and scores of
+        pushes it had not learned from (a created module's: each of its pushes by the module
+        refitted without it); the spread of scores is the pooled one."""
         density = ResidualDensity.fit(np.concatenate(residuals))
-        windows = [L[s] for L, s in zip(held_out_likelihoods(residuals), steady)]
         longest = len(self.thresholds[POOLED])
-        return Calibration({**self.densities, module: density},
-                           {**self.thresholds, module: visit_thresholds(windows, longest, self.rate)},
-                           self.temperature, self.rate)
+        return replace(self, densities={**self.densities, module: density},
+                       thresholds={**self.thresholds, module: visit_thresholds(scores, longest, self.rate, self.spread)})
 
     def density(self, module: str) -> ResidualDensity:
         return self.densities.get(module, self.densities[POOLED])
 
     def threshold(self, module: str, pushes: int) -> float:
-        """The novelty threshold of a module for a visit of `pushes` pushes (the longest one
-        calibrated for longer visits)."""
+        """The novelty threshold of a module for a visit of `pushes` scored pushes (the longest
+        one calibrated for longer visits)."""
         thresholds = self.thresholds.get(module, self.thresholds[POOLED])
         return thresholds[min(max(pushes, 1), len(thresholds)) - 1]
 
     def to_json(self) -> str:
-        return json.dumps({"temperature": self.temperature, "rate": self.rate,
+        return json.dumps({"temperature": self.temperature, "rate": self.rate, "spread": list(self.spread),
                            "densities": {k: {"scales": list(d.scales), "dof": d.dof} for k, d in self.densities.items()},
                            "thresholds": {k: list(t) for k, t in self.thresholds.items()}}, indent=2)
 
     @classmethod
     def from_json(cls, text: str) -> "Calibration":
         values = json.loads(text)
+        spread, dof = values["spread"]
         return cls({k: ResidualDensity(tuple(d["scales"]), d["dof"]) for k, d in values["densities"].items()},
                    {k: tuple(t) for k, t in values["thresholds"].items()}, float(values["temperature"]),
-                   float(values["rate"]))
+                   (float(spread), int(dof)), float(values["rate"]))

@@ -6,16 +6,17 @@ after it, the posterior follows the push's evidence (`stages.push.contexts`). Wh
 the visit's pushes is unlikely under every module, a module is created for the visit from what
 transfers from the most probable module then, the context whose predictions came nearest
 (`stages.push.modules.transferred_module`), and every later push of the visit refines it. A
-module explains the visit when its mean log likelihood per steady window (of contact, the object
-not tumbling: `contexts.steady_windows`) over the visit is at least its threshold, the level its
-own context's held-out pushes fall below only at the chosen false creation rate. No module fits
+module explains the visit when the mean novelty score of the visit's pushes under it (how well
+it predicts each push open loop up to its first tumble: `stages.push.novelty`) is at least its
+threshold, the level its own context's held-out pushes fall below only at the chosen false
+creation rate. No module fits
 when none of the modules the mixture predicts with (those of posterior at least
 `contexts.PLAUSIBLE`) explains the visit. Judging every plausible module, not only the most
 probable one, keeps a context from being duplicated when another module briefly leads the
 posterior: the visit is new only if its own module, whichever it is, rejects it too, which its
 threshold makes as rare as the chosen false creation rate. The price: a plausible module of
-loose threshold (an imprecise one, or a created one judged on few pushes) explains almost any
-visit, so creation waits until the posterior rules it out.
+loose threshold (an imprecise one) explains almost any visit, so creation waits until the
+posterior rules it out.
 
 A known module learns a visit's pushes only when the visit ends (`end_visit`), if the learner is
 confident of it then and it explains the whole visit itself. Refined push by push, a known
@@ -32,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from stages.push.contexts import (PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path,
-                                  steady_windows)
+from stages.push.contexts import PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path
 from stages.push.modules import Module, fit_predictor, transferred_module
+from stages.push.novelty import predicted_score, steady_horizon
 from stages.push.trials import PushTrial
 from stages.push.windows import window_contact, window_residuals
 
@@ -52,16 +53,16 @@ class Decision:
         identified: the most probable module after the push, or the module created for it.
         created: whether this push made the learner add a module.
         refined: the module the push refined, if any.
-        novelty: the mean log likelihood per window of contact over the visit so far [nats] of
-            the plausible module that explains it best (most above its threshold), NaN before any
-            contact and once the visit has a module of its own.
+        novelty: the mean novelty score (`stages.push.novelty`) of the visit's pushes so far
+            under the plausible module that explains them best (most above its threshold), NaN
+            before any scored push and once the visit has a module of its own.
         threshold: that module's novelty threshold.
         explained_by: that module's name ("" when there is no novelty to judge).
         created_from: the module a module created on this push transferred from.
         contact_windows: windows of the push in which the finger touched the object, the ones
             that are evidence (a push that misses the object tells nothing about its context).
-        steady_windows: of those, the windows in which the object did not tumble, the evidence
-            of novelty.
+        steady_steps: the push's steps before the object first tumbles, the ones its novelty
+            score is over (`novelty.steady_horizon`).
     """
 
     modules: tuple[str, ...]
@@ -74,7 +75,7 @@ class Decision:
     explained_by: str = ""
     created_from: str = ""
     contact_windows: int = 0
-    steady_windows: int = 0
+    steady_steps: int = 0
 
 
 def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
@@ -117,7 +118,7 @@ class SelfExtendingLearner:
         self.end_visit()
         self.log_prior = np.full(len(self.modules), -np.log(len(self.modules)))
         self.visit_trials = []
-        self.visit_windows: list[np.ndarray] = []  # per push, (M, steady windows) log likelihoods
+        self.visit_scores: list[np.ndarray] = []  # per push, (M,) novelty scores
         self.visit_module: str | None = None  # the module created in this visit
 
     def end_visit(self) -> str | None:
@@ -136,7 +137,7 @@ class SelfExtendingLearner:
             self._cross_validate(self.visit_module)
             return None
         best = int(np.argmax(self.log_prior))
-        judged = self._visit_judged(len(trials))
+        judged = self._visit_judged()
         explained = judged is None or judged[0][best] >= judged[1][best]  # nothing contradicts it without evidence
         if np.exp(self.log_prior[best]) < REFINE_CONFIDENCE or not explained:
             return None
@@ -166,13 +167,18 @@ class SelfExtendingLearner:
         return np.stack([self.calibration.density(m.name).log_likelihood(window_residuals(m.predictor, trial))
                          for m in self.modules])
 
-    def _visit_judged(self, pushes: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """(M,) each module's mean log likelihood per steady window over the visit so far and (M,)
-        its threshold for a visit of `pushes` pushes; None before any steady window."""
-        windows = np.concatenate(self.visit_windows, axis=1)  # same modules all visit long
-        if not windows.shape[1]:
+    def scores(self, trial: PushTrial, horizon: int) -> np.ndarray:
+        """(M,) each module's novelty score of the push over its first `horizon` steps."""
+        return np.array([predicted_score(m.predictor, trial, horizon) for m in self.modules])
+
+    def _visit_judged(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(M,) each module's mean novelty score of the visit's scored pushes and (M,) its
+        threshold for a visit of that many; None before any scored push."""
+        scores = np.stack(self.visit_scores)  # (pushes, M): same modules all visit long
+        scored = scores[np.isfinite(scores).all(axis=1)]  # whether a push is scored depends on it alone
+        if not len(scored):
             return None
-        return windows.mean(axis=1), np.array([self.calibration.threshold(n, pushes) for n in self.names])
+        return scored.mean(axis=0), np.array([self.calibration.threshold(n, len(scored)) for n in self.names])
 
     def observe(self, trial: PushTrial) -> Decision:
         """Take in one observed push: update the posterior, then create a module, refine the
@@ -180,7 +186,7 @@ class SelfExtendingLearner:
         names = self.names
         L = self.log_likelihoods(trial)
         contact = window_contact(trial, self.finger_radius)
-        steady = steady_windows(trial, contact)
+        horizon = steady_horizon(trial, contact)
         posterior = posterior_path(contact_evidence(L, contact), self.log_prior, self.calibration.temperature)
         self.log_prior = np.log(np.maximum(posterior[-1], 1e-300))
         self.visit_trials.append(trial)
@@ -189,8 +195,8 @@ class SelfExtendingLearner:
         explained_by = ""
         refined = None
         if self.visit_module is None:  # does any plausible module explain this visit well enough?
-            self.visit_windows.append(L[:, steady])
-            judged = self._visit_judged(len(self.visit_trials))
+            self.visit_scores.append(self.scores(trial, horizon))
+            judged = self._visit_judged()
             if judged is not None:
                 means, thresholds = judged
                 closest = closest_explanation(means, thresholds, posterior[-1])
@@ -206,25 +212,25 @@ class SelfExtendingLearner:
             identified = names[best]
         created_from = self.modules[-1].sources[0] if created else ""
         return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from,
-                        int(contact.sum()), int(steady.sum()))
+                        int(contact.sum()), horizon)
 
     def _cross_validate(self, created: str) -> None:
-        """A created module's own density and thresholds, from its residuals on each of its pushes
-        by the module refitted without that push. A module of few pushes predicts less precisely
-        than a trained one: held to the trained modules' standard (the pooled calibration, which
-        judges it until it has two pushes with steady windows), its own object's next visit would
-        look new."""
+        """A created module's own density and thresholds, from its residuals and novelty scores
+        of each of its pushes by the module refitted without that push. A module of few pushes
+        predicts less precisely than a trained one: held to the trained modules' standard (the
+        pooled calibration, which judges it until it has a scored push of its own), its own
+        object's next visit would look new."""
         module = self.modules[self.names.index(created)]
         if len(module.trials) < 2:
             return
-        residuals, steady = [], []
+        residuals, scores = [], []
         for i, trial in enumerate(module.trials):
-            others = module.trials[:i] + module.trials[i + 1:]
-            residuals.append(window_residuals(fit_predictor(others, module.transfer, module.predictor.get_params()),
-                                              trial))
-            steady.append(steady_windows(trial, window_contact(trial, self.finger_radius)))
-        if sum(s.any() for s in steady) >= 2:
-            self.calibration = self.calibration.calibrated(created, residuals, steady)
+            others = fit_predictor(module.trials[:i] + module.trials[i + 1:], module.transfer,
+                                   module.predictor.get_params())
+            residuals.append(window_residuals(others, trial))
+            scores.append(predicted_score(others, trial, steady_horizon(trial, window_contact(trial, self.finger_radius))))
+        if np.isfinite(scores).any():
+            self.calibration = self.calibration.calibrated(created, residuals, np.array(scores))
 
     def _create(self, posterior: np.ndarray) -> str:
         """Add a module for the visit, learned from its pushes so far and transferring from the

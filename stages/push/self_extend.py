@@ -26,10 +26,11 @@ from stages.common.parquet_io import write_table
 from stages.common.rerun_log import Recording
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_explanation,
                                   contact_evidence, fit_temperature, held_out_likelihoods, posterior_path,
-                                  steady_windows, steps_to_identify, visit_thresholds)
+                                  steps_to_identify)
 from stages.push.learner import SelfExtendingLearner
 from stages.push.library_stages import object_of, trials_of
 from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
+from stages.push.novelty import pooled_spread, push_score, steady_horizon, visit_thresholds
 from stages.push.simulate import SAMPLE_HZ
 from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact
@@ -38,16 +39,19 @@ from stages.push.windows import WINDOW_STEPS, window_contact
 def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_visit: int) -> dict:
     """Stage `calibrate-contexts`: from the validation pushes, each module's residual density (and
     a pooled one for created modules), the posterior's temperature and the novelty thresholds (per
-    module, the `false_creation_rate` prediction bound of its mean log likelihood per steady
-    window over visits of 1 … `max_visit` of its own object's pushes). A push is judged by its
-    own module's density fitted without it. Writes `models/contexts.json`,
+    module, the `false_creation_rate` prediction bound of its mean novelty score over visits of
+    1 … `max_visit` of its own object's pushes, scored from the judged open-loop predictions; and
+    the spread of scores pooled over the modules, for created ones). A push's windows are judged
+    by its own module's density fitted without it. Writes `models/contexts.json`,
     `tables/self_extend_validation.parquet` (one row per validation push) and
     `tables/self_extend_thresholds.parquet`."""
     parts = [joblib.load(path) for path in inputs["judged"]]
     names = parts[0]["modules"]
     pushes = [push for part in parts for push in part["pushes"]]
     trials = {t.trial: t for t in trials_of(inputs, "validation")}
-    steady = [steady_windows(trials[p["trial"]], p["contact"]) for p in pushes]
+    horizons = [steady_horizon(trials[p["trial"]], p["contact"]) for p in pushes]
+    scores = np.array([[push_score(predicted, trials[p["trial"]], horizon) for predicted in p["predictions"]]
+                       for p, horizon in zip(pushes, horizons)])  # (pushes, modules)
     truths = [names.index(p["object"]) for p in pushes]
     own = {m: [i for i, t in enumerate(truths) if t == m] for m in range(len(names))}
     densities = {name: ResidualDensity.fit(np.concatenate([pushes[i]["residuals"][m] for i in own[m]]))
@@ -60,25 +64,32 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
             likelihoods[i][m] = L
     evidence = [contact_evidence(L, p["contact"]) for L, p in zip(likelihoods, pushes)]
     temperature, _ = fit_temperature(evidence, truths)
-    thresholds = {name: visit_thresholds([likelihoods[i][m][steady[i]] for i in own[m]], max_visit,
-                                         false_creation_rate) for m, name in enumerate(names)}
-    pooled = held_out_likelihoods([p["residuals"][t] for p, t in zip(pushes, truths)])
-    thresholds[POOLED] = visit_thresholds([L[s] for L, s in zip(pooled, steady)], max_visit, false_creation_rate)
-    calibration = Calibration(densities, thresholds, temperature, false_creation_rate)
+    own_scores = [scores[own[m], m] for m in range(len(names))]
+    try:
+        spread = pooled_spread(own_scores)
+    except ValueError:
+        raise ValueError("no known object has 2 validation pushes that move it before it tumbles: "
+                         "more are needed (validation_trials)") from None
+    thresholds = {}
+    for name, own_score in zip(names, own_scores):  # of fewer than 2 scored pushes: the pooled spread, or all pooled
+        scored = np.isfinite(own_score).sum()
+        if scored:
+            thresholds[name] = visit_thresholds(own_score, max_visit, false_creation_rate, None if scored > 1 else spread)
+    thresholds[POOLED] = visit_thresholds(scores[np.arange(len(pushes)), truths], max_visit, false_creation_rate)
+    calibration = Calibration(densities, thresholds, temperature, spread, false_creation_rate)
     rows = []
-    for L, E, p, truth, evidence_of_novelty in zip(likelihoods, evidence, pushes, truths, steady):
+    for E, p, truth, score, horizon in zip(evidence, pushes, truths, scores, horizons):
         posterior = posterior_path(E, temperature=temperature)
         best = int(posterior[-1].argmax())
         row = {"object": p["object"], "trial": p["trial"], "identified": names[best], "correct": best == truth,
                "steps_to_identify": steps_to_identify(posterior, truth), "posterior_true": float(posterior[-1][truth]),
                "novelty": np.nan, "threshold": np.nan, "explained_by": "", "would_create": False,
-               "steady_windows": int(evidence_of_novelty.sum())}
-        if evidence_of_novelty.any():
-            means = L[:, evidence_of_novelty].mean(axis=1)
+               "steady_steps": horizon}
+        if np.isfinite(score).all():
             limits = np.array([calibration.threshold(n, 1) for n in names])
-            closest = closest_explanation(means, limits, posterior[-1])
-            row.update(novelty=float(means[closest]), threshold=float(limits[closest]), explained_by=names[closest],
-                       would_create=bool(means[closest] < limits[closest]))
+            closest = closest_explanation(score, limits, posterior[-1])
+            row.update(novelty=float(score[closest]), threshold=float(limits[closest]), explained_by=names[closest],
+                       would_create=bool(score[closest] < limits[closest]))
         rows.append(row)
     write_table(pd.DataFrame(rows), out_dir / "tables" / "self_extend_validation.parquet", "self_extend_validation")
     write_table(pd.DataFrame([{"module": name, "pushes": k + 1, "threshold": t} for name, values in thresholds.items()
@@ -130,7 +141,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                              "novelty": decision.novelty, "threshold": decision.threshold,
                              "explained_by": decision.explained_by, "created_from": decision.created_from,
                              "contact_windows": decision.contact_windows,
-                             "steady_windows": decision.steady_windows,
+                             "steady_steps": decision.steady_steps,
                              "modules": len(learner.modules),
                              "weight_top": max(weights_before.values()),
                              "module_before": max(weights_before, key=weights_before.get),

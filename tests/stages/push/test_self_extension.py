@@ -2,6 +2,7 @@
 follows a rule of the context, so what each module should learn is known exactly."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -11,12 +12,13 @@ from scipy.spatial.transform import Rotation
 from schemas.errors import InputError
 from stages.common import se3
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
-                                  held_out_likelihoods, posterior_path, steady_windows, steps_to_identify,
-                                  visit_thresholds, window_tumble)
+                                  held_out_likelihoods, posterior_path, steps_to_identify)
 from stages.push.exploration import (Spread, disagreement, divergences, expected_information, finger_travel,
                                      outcome_likelihoods, policy_comparison, run_session)
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
+from stages.push.novelty import (pooled_spread, predicted_score, push_score, steady_horizon, visit_thresholds,
+                                 window_tumble)
 from stages.push.objects import load_object
 from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals
@@ -69,13 +71,11 @@ def calibration(library, pushes):
     residuals = {m.name: [window_residuals(m.predictor, t) for t in pushes[m.name][4:8]] for m in library}
     densities = {name: ResidualDensity.fit(np.concatenate(r)) for name, r in residuals.items()}
     densities[POOLED] = ResidualDensity.fit(np.concatenate([np.concatenate(r) for r in residuals.values()]))
-    thresholds = {}
-    for m in library:
-        windows = [densities[m.name].log_likelihood(r)[window_contact(t, 0.01)]
-                   for r, t in zip(residuals[m.name], pushes[m.name][4:8])]
-        thresholds[m.name] = visit_thresholds(windows, 2, 0.001)
-    thresholds[POOLED] = tuple(min(t[k] for t in thresholds.values()) for k in range(2))
-    return Calibration(densities, thresholds, temperature=1.0, rate=0.001)
+    scores = {m.name: [predicted_score(m.predictor, t, steady_horizon(t, window_contact(t, 0.01)))
+                       for t in pushes[m.name][4:8]] for m in library}
+    thresholds = {name: visit_thresholds(s, 2, 0.001) for name, s in scores.items()}
+    thresholds[POOLED] = visit_thresholds(np.concatenate(list(scores.values())), 2, 0.001)
+    return Calibration(densities, thresholds, temperature=1.0, spread=pooled_spread(list(scores.values())), rate=0.001)
 
 
 def test_posterior_follows_the_evidence_window_by_window():
@@ -112,18 +112,28 @@ def test_temperature_is_chosen_by_held_out_calibration():
 
 
 def test_visit_thresholds_tighten_with_longer_visits():
-    rng = np.random.default_rng(1)
-    windows = [rng.normal(10.0, 3.0, size=8) for _ in range(20)]
-    thresholds = visit_thresholds(windows, 4, 0.05)
-    means = [w.mean() for w in windows]
-    bound = 1.7291 * np.std(means, ddof=1) * np.sqrt(1 + 1 / 20)  # t quantile with 19 degrees of freedom
-    assert thresholds[0] == pytest.approx(np.mean(means) - bound, abs=1e-3)
-    assert thresholds[0] < thresholds[-1] < 10.0  # a mean over more pushes strays less
+    scores = np.random.default_rng(1).normal(2.0, 0.5, size=20)
+    thresholds = visit_thresholds(np.append(scores, np.nan), 4, 0.05)  # an unscored push is left out
+    bound = 1.7291 * np.std(scores, ddof=1) * np.sqrt(1 + 1 / 20)  # t quantile with 19 degrees of freedom
+    assert thresholds[0] == pytest.approx(np.mean(scores) - bound, abs=1e-3)
+    assert thresholds[0] < thresholds[-1] < 2.0  # a mean over more pushes strays less
     assert np.all(np.diff(thresholds) > 0)
-    spread = [np.full(4, mean) for mean in (9.0, 10.0, 11.0)]
-    assert visit_thresholds(spread, 1, 0.05)[0] < visit_thresholds(spread * 7, 1, 0.05)[0] - 1.5  # 3 pushes vs 21
-    with pytest.raises(ValueError, match="2 held-out"):
-        visit_thresholds([np.array([1.0]), np.array([])], 2, 0.05)
+    few = np.array([1.5, 2.0, 2.5])
+    assert visit_thresholds(few, 1, 0.05)[0] < visit_thresholds(np.tile(few, 7), 1, 0.05)[0] - 0.5  # 3 pushes vs 21
+    with pytest.raises(ValueError, match="2 scored"):
+        visit_thresholds(np.array([1.0, np.nan]), 2, 0.05)
+
+
+def test_a_few_pushes_borrow_the_pooled_spread_of_the_known_contexts():
+    groups = [np.array([1.0, 2.0, 3.0]), np.array([5.0, 7.0, np.nan])]
+    spread, dof = pooled_spread(groups)
+    assert dof == 2 + 1 and spread == pytest.approx(np.sqrt((2.0 + 2.0) / 3))  # squares about each own mean
+    two = np.array([1.9, 2.1])
+    own, pooled = visit_thresholds(two, 1, 0.02)[0], visit_thresholds(two, 1, 0.02, (0.5, 40))[0]
+    assert own < 2.0 - 1.5 and pooled == pytest.approx(2.0 - 2.12 * 0.5 * np.sqrt(1.5), abs=0.01)
+    assert visit_thresholds(np.array([2.0]), 1, 0.02, (0.5, 40))[0] < 2.0  # one push is enough with a spread
+    with pytest.raises(ValueError, match="at least 2 scored"):
+        pooled_spread([np.array([1.0]), np.array([np.nan, 2.0])])
 
 
 def test_held_out_likelihoods_leave_each_push_out():
@@ -168,6 +178,7 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
     assert "new-1" not in learner.calibration.densities  # judged by the pooled calibration until the visit ends
     learner.new_visit()
     assert "new-1" in learner.calibration.densities  # each of its 4 pushes judged by it refitted without the push
+    assert len(learner.calibration.thresholds["new-1"]) == 2  # and scored so, with the known contexts' spread
     for trial in pushes["turns"][8:10]:
         decision = learner.observe(trial)
         assert not decision.created and decision.identified == "turns" and decision.refined is None
@@ -185,8 +196,8 @@ def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(lib
 def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_the_module_rejecting_it(
         library, calibration, pushes):
     # "slides" leads the posterior but rejects every visit; "turns", still plausible, accepts any.
-    judged = Calibration(calibration.densities, {**calibration.thresholds, "slides": (1e9, 1e9), "turns": (-1e9, -1e9)},
-                         temperature=1e-4, rate=calibration.rate)
+    judged = replace(calibration, thresholds={**calibration.thresholds, "slides": (1e9, 1e9), "turns": (-1e9, -1e9)},
+                     temperature=1e-4)
     learner = SelfExtendingLearner(library, judged)
     learner.log_prior = np.log([0.95, 0.05])  # confident of "slides" before the push, nearly unmoved by it
     decision = learner.observe(pushes["slides"][8])
@@ -220,14 +231,18 @@ def tumbling_push(trial: PushTrial, from_step: int, degrees_per_step: float) -> 
     return PushTrial(trial.trial, trial.model, trial.T_world_object @ turn, trial.finger, trial.T_world_object_true)
 
 
-def test_windows_in_which_the_object_tumbles_are_no_evidence_of_novelty(pushes):
+def test_a_push_is_scored_up_to_the_first_window_in_which_the_object_tumbles(pushes):
     trial = pushes["turns"][0]  # turning about the vertical 0.02 rad (1.1°) a step: 17° a window
     contact = window_contact(trial, 0.01)
-    assert np.allclose(window_tumble(trial), 0.0, atol=0.5) and np.array_equal(steady_windows(trial, contact), contact)
+    assert np.allclose(window_tumble(trial), 0.0, atol=0.5) and steady_horizon(trial, contact) == STEPS - 1
     tipped = tumbling_push(trial, WINDOW_STEPS, 0.5)  # 7.5° a window about y, in the second window
     assert np.allclose(window_tumble(tipped), [0.0, 7.5], atol=0.5)
-    assert steady_windows(tipped, contact).tolist() == [True, False]
-    assert not steady_windows(tipped, np.zeros(2, dtype=bool)).any()  # without contact, no evidence either
+    assert steady_horizon(tipped, contact) == WINDOW_STEPS
+    assert steady_horizon(tipped, np.zeros(2, dtype=bool)) == STEPS - 1  # tumbling without contact is not counted
+    exact, wrong = trial.T_world_object, pushes["slides"][0].T_world_object
+    assert push_score(exact, trial, WINDOW_STEPS) > 10.0 > 1.0 > push_score(wrong, trial, STEPS - 1)
+    assert push_score(wrong, trial, WINDOW_STEPS) != push_score(wrong, trial, STEPS - 1)  # only the horizon counts
+    assert np.isnan(push_score(wrong, trial, 4))  # the box has moved 2 mm, too little to judge a prediction by
 
 
 def test_a_known_module_learns_a_visit_only_if_it_explains_it_all(library, calibration, pushes):
@@ -236,8 +251,7 @@ def test_a_known_module_learns_a_visit_only_if_it_explains_it_all(library, calib
         decision = learner.observe(trial)
         assert decision.identified == "slides" and decision.refined is None
     assert learner.end_visit() == "slides" and len(learner.modules[0].trials) == 6
-    judged = Calibration(calibration.densities, {**calibration.thresholds, "slides": (1e9, 1e9)},
-                         temperature=1e-4, rate=calibration.rate)
+    judged = replace(calibration, thresholds={**calibration.thresholds, "slides": (1e9, 1e9)}, temperature=1e-4)
     learner = SelfExtendingLearner(library, judged)
     learner.log_prior = np.log([0.95, 0.05])  # sure of "slides", which rejects the visit; "turns" explains it
     assert not learner.observe(pushes["slides"][8]).created
