@@ -760,6 +760,8 @@ SELF_EXTEND_EXPLORATION = table(
     "push-self-extend: each push made in an exploration session, choosing among candidate pushes by expected "
     "information, by module disagreement or at random, until the context is identified.",
     [
+        field("length", pa.string(), "", "'whole' pushes, or 'short' ones: stopped after their first window in which "
+              "the finger reaches the object where it rests"),
         field("object", pa.string(), "", "the known object pushed"),
         field("session", pa.int32(), "", "session (both policies meet the same candidates)"),
         field("policy", pa.string(), "", "'information', 'disagreement' or 'random'"),
@@ -778,8 +780,9 @@ SELF_EXTEND_THRESHOLDS = table(
     "push-self-extend: the novelty thresholds chosen on the validation pushes, per module and visit length.",
     [
         field("module", pa.string(), "", "module ('*': any module without held-out pushes, i.e. created ones)"),
-        field("pushes", pa.int32(), "1", "pushes of the visit so far"),
-        field("threshold", pa.float64(), "1", "mean log likelihood per window of contact below which no module fits"),
+        field("pushes", pa.int32(), "1", "scored pushes of the visit so far"),
+        field("threshold", pa.float64(), "1", "mean novelty score of the visit's scored pushes below which the module "
+              "does not explain the visit"),
     ],
 )
 
@@ -787,6 +790,8 @@ SELF_EXTEND_EXPLORATION_SUMMARY = table(
     "self_extend_exploration_summary",
     "push-self-extend: per known object and policy, the pushes exploration sessions needed to identify the context.",
     [
+        field("length", pa.string(), "", "'whole' pushes, or 'short' ones: stopped after their first window in which "
+              "the finger reaches the object where it rests"),
         field("object", pa.string(), "", "the known object pushed"),
         field("policy", pa.string(), "", "'information', 'disagreement' or 'random'"),
         field("sessions", pa.int32(), "1", "sessions"),
@@ -802,6 +807,8 @@ SELF_EXTEND_EXPLORATION_COMPARISON = table(
     "push-self-extend: each exploration policy against random pushes, session by session on the same candidates, "
     "per known object and over all.",
     [
+        field("length", pa.string(), "", "'whole' pushes, or 'short' ones: stopped after their first window in which "
+              "the finger reaches the object where it rests"),
         field("object", pa.string(), "", "the known object, or 'all'"),
         field("policy", pa.string(), "", "'information' or 'disagreement'"),
         field("sessions", pa.int32(), "1", "sessions"),

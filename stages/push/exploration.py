@@ -21,6 +21,11 @@ Both rest on open-loop predictions of the whole push, while the evidence restart
 from the observed pose. A session offers a few candidate pushes of one object, pushes until the
 posterior is sure of a module, and counts the pushes; the same candidates are also tried by the
 other policies, one of them random.
+
+Whole pushes leave a policy little room: a random one identifies the context in the first push
+in nineteen sessions of twenty. So the sessions are also run on `short` pushes, each stopped at
+the end of its first window in which the finger reaches the object where it rests (`shortened`):
+one window of contact carries less evidence, and which push it is matters more.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ IDENTIFIED = 0.9  # a context is identified when its module is the most probable
 OUTCOME_SAMPLES = 64  # outcomes drawn from each module per candidate push, for its expected information
 NEAREST_WINDOWS = 0.2  # share of a module's held-out windows, of the nearest finger travel, an error is drawn from
 POLICIES = ("information", "disagreement", "random")
+LENGTHS = ("whole", "short")  # of the candidate pushes (`shortened`)
 POLICY_COLORS = {"information": (0.1, 0.6, 0.2), "disagreement": (0.2, 0.4, 0.8), "random": (0.5, 0.5, 0.5)}
 
 
@@ -180,6 +186,22 @@ def predicted_contact(trial: PushTrial, predictions: np.ndarray, finger_radius: 
     return np.stack([window_contact(replace(trial, T_world_object=p), finger_radius) for p in predictions])
 
 
+def shortened(trial: PushTrial, push: dict, finger_radius: float) -> tuple[PushTrial, dict]:
+    """The push stopped at the end of its first window in which the finger reaches the object
+    where it rests (planned: `finger_travel`), and its judged entry (`library_stages.judge_pushes`)
+    cut to match; a push that never reaches the object is kept whole. What was recorded up to
+    then is what a push stopped there would have recorded."""
+    reaching = np.nonzero(finger_travel(trial, finger_radius) > 0)[0]
+    if not len(reaching):
+        return trial, push
+    windows = int(reaching[0]) + 1
+    steps = windows * WINDOW_STEPS + 1
+    short = PushTrial(trial.trial, trial.model, trial.T_world_object[:steps], trial.finger[:steps],
+                      trial.T_world_object_true[:steps])
+    return short, {**push, "residuals": push["residuals"][:, :windows], "contact": push["contact"][:windows],
+                   "predictions": push["predictions"][:, :steps]}
+
+
 def run_session(candidates: list[dict], log_likelihoods: list[np.ndarray], truth: int, temperature: float,
                 policy: str, rng: np.random.Generator) -> list[dict]:
     """Push one object until its module is identified or the candidates run out.
@@ -221,8 +243,9 @@ def run_session(candidates: list[dict], log_likelihoods: list[np.ndarray], truth
 
 
 def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, seed: int, finger_radius: float) -> dict:
-    """Stage `explore`: per known object, `sessions` sessions that each offer `candidates` pool
-    pushes, pushed by each of `POLICIES` until the context is identified. The modules' predictive
+    """Stage `explore`: per known object and push length (`LENGTHS`), `sessions` sessions that each
+    offer `candidates` pool pushes, pushed by each of `POLICIES` until the context is identified
+    (the same candidates for both lengths). The modules' predictive
     spread is their residuals on the validation pushes (`inputs["spread"]`).
     Writes `tables/self_extend_exploration.parquet` (one row per push made), its summary
     `tables/self_extend_exploration_summary.parquet`, the paired comparison of the policies
@@ -234,10 +257,14 @@ def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, seed
     spreads = own_spreads([joblib.load(path) for path in inputs["spread"]],
                           {t.trial: t for t in trials_of(inputs, "validation")}, names, finger_radius)
     rows = []
-    for part in parts:
-        pushes = part["pushes"]
-        object = pushes[0]["object"]
+    for part, length in [(part, length) for part in parts for length in LENGTHS]:
+        object = part["pushes"][0]["object"]
         trials = {t.trial: t for t in trials_of(inputs, "pool", object)}
+        if length == "short":
+            cut = [shortened(trials[push["trial"]], push, finger_radius) for push in part["pushes"]]
+            trials, pushes = {t.trial: t for t, _ in cut}, [push for _, push in cut]
+        else:
+            pushes = part["pushes"]
         evidence = [contact_evidence(np.stack([d.log_likelihood(r) for d, r in zip(densities, push["residuals"])]),
                                      push["contact"]) for push in pushes]
         outcome_rng = np.random.default_rng([seed, 1])
@@ -253,7 +280,8 @@ def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, seed
                 made = run_session([scored[i] for i in offered], [evidence[i] for i in offered],
                                    names.index(object), calibration.temperature, policy,
                                    np.random.default_rng([seed, session]))
-                rows.extend({"object": object, "session": session, "policy": policy, "candidates": len(offered),
+                rows.extend({"length": length, "object": object, "session": session, "policy": policy,
+                             "candidates": len(offered),
                              "trial": pushes[offered[r["candidate"]]]["trial"],
                              **{k: v for k, v in r.items() if k != "candidate"}} for r in made)
     table = pd.DataFrame(rows)
@@ -264,16 +292,16 @@ def explore(out_dir: Path, inputs: dict, *, sessions: int, candidates: int, seed
     write_table(policy_comparison(table), out_dir / "tables" / "self_extend_exploration_comparison.parquet",
                 "self_extend_exploration_comparison")
     plot_exploration(summary, out_dir / "figures" / "self_extend_exploration.png")
-    return {f"pushes[{r.object}:{r.policy}]": round(float(r.pushes_mean), 2) for r in summary.itertuples()}
+    return {f"pushes[{r.length}/{r.object}:{r.policy}]": round(float(r.pushes_mean), 2) for r in summary.itertuples()}
 
 
 def exploration_summary(table: pd.DataFrame) -> pd.DataFrame:
-    """Per object and policy: sessions, how many identified the context, and the pushes it took
-    (sessions that never identified it count all the pushes they made)."""
-    last = table.groupby(["object", "policy", "session"], sort=False).last().reset_index()
+    """Per push length, object and policy: sessions, how many identified the context, and the
+    pushes it took (sessions that never identified it count all the pushes they made)."""
+    last = table.groupby(["length", "object", "policy", "session"], sort=False).last().reset_index()
     rows = []
-    for (object, policy), group in last.groupby(["object", "policy"], sort=False):
-        rows.append({"object": object, "policy": policy, "sessions": len(group),
+    for (length, object, policy), group in last.groupby(["length", "object", "policy"], sort=False):
+        rows.append({"length": length, "object": object, "policy": policy, "sessions": len(group),
                      "identified": int(group["identified"].sum()), "pushes_mean": float(group["push"].mean()),
                      "pushes_median": float(group["push"].median()),
                      "first_push_identified": float((group["identified"] & (group["push"] == 1)).mean())})
@@ -281,16 +309,17 @@ def exploration_summary(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def policy_comparison(table: pd.DataFrame) -> pd.DataFrame:
-    """Per policy other than random, per object and over all: session by session (the same
-    candidates for every policy), how often it needed fewer pushes than random, as many, or more,
-    and the two-sided sign test of fewer against more."""
-    pushes = table.groupby(["object", "session", "policy"], sort=False)["push"].max().unstack("policy")
+    """Per push length and policy other than random, per object and over all: session by session
+    (the same candidates for every policy), how often it needed fewer pushes than random, as
+    many, or more, and the two-sided sign test of fewer against more."""
+    pushes = table.groupby(["length", "object", "session", "policy"], sort=False)["push"].max().unstack("policy")
     rows = []
-    for policy in [p for p in POLICIES if p != "random" and p in pushes]:
-        for object, group in [*pushes.groupby(level="object", sort=False), ("all", pushes)]:
+    for (length, of_length), policy in [(g, p) for g in pushes.groupby(level="length", sort=False)
+                                        for p in POLICIES if p != "random" and p in pushes]:
+        for object, group in [*of_length.groupby(level="object", sort=False), ("all", of_length)]:
             fewer = int((group[policy] < group["random"]).sum())
             more = int((group[policy] > group["random"]).sum())
-            rows.append({"object": object, "policy": policy, "sessions": len(group),
+            rows.append({"length": length, "object": object, "policy": policy, "sessions": len(group),
                          "pushes_policy": float(group[policy].mean()), "pushes_random": float(group["random"].mean()),
                          "fewer": fewer, "same": len(group) - fewer - more, "more": more,
                          "p_value": float(binomtest(fewer, fewer + more).pvalue) if fewer + more else 1.0})
@@ -298,17 +327,22 @@ def policy_comparison(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def plot_exploration(summary: pd.DataFrame, path: Path) -> None:
-    """Mean pushes to identify each known object's context, by policy."""
+    """Mean pushes to identify each known object's context, by policy, one panel per push length."""
     objects = list(dict.fromkeys(summary["object"]))
-    figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    lengths = [length for length in LENGTHS if (summary["length"] == length).any()]
+    figure, axes = plt.subplots(1, len(lengths), figsize=(5.2 * len(lengths), 4.0), dpi=120, sharey=True,
+                                squeeze=False)
     width = 0.8 / len(POLICIES)
-    for k, policy in enumerate(POLICIES):
-        rows = summary[summary["policy"] == policy].set_index("object").reindex(objects)
-        axis.bar(np.arange(len(objects)) + (k - (len(POLICIES) - 1) / 2) * width, rows["pushes_mean"], width,
-                 label=policy, color=POLICY_COLORS[policy])
-    axis.set_xticks(np.arange(len(objects)), objects)
-    axis.set_ylabel("pushes until identified (mean)")
-    axis.set_title("exploration: pushes chosen by expected information, by disagreement, at random")
-    axis.grid(alpha=0.3, axis="y")
-    axis.legend()
+    for axis, length in zip(axes[0], lengths):
+        for k, policy in enumerate(POLICIES):
+            rows = summary[(summary["policy"] == policy) & (summary["length"] == length)]
+            rows = rows.set_index("object").reindex(objects)
+            axis.bar(np.arange(len(objects)) + (k - (len(POLICIES) - 1) / 2) * width, rows["pushes_mean"], width,
+                     label=policy, color=POLICY_COLORS[policy])
+        axis.set_xticks(np.arange(len(objects)), objects)
+        axis.set_title(f"{length} pushes")
+        axis.grid(alpha=0.3, axis="y")
+    axes[0][0].set_ylabel("pushes until identified (mean)")
+    axes[0][0].legend()
+    figure.suptitle("exploration: pushes chosen by expected information, by disagreement, at random")
     save_figure(figure, path)

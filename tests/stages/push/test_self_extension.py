@@ -14,14 +14,14 @@ from stages.common import se3
 from stages.push.contexts import (POOLED, Calibration, ResidualDensity, contact_evidence, fit_temperature,
                                   held_out_likelihoods, posterior_path, steps_to_identify)
 from stages.push.exploration import (Spread, disagreement, divergences, expected_information, finger_travel,
-                                     outcome_likelihoods, policy_comparison, run_session)
+                                     outcome_likelihoods, policy_comparison, run_session, shortened)
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
 from stages.push.novelty import (pooled_spread, predicted_score, push_score, steady_horizon, visit_thresholds,
                                  window_tumble)
 from stages.push.objects import load_object
 from stages.push.trials import PushTrial
-from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals
+from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals, window_starts
 
 BOX = load_object("box")  # half extents 0.1 x 0.06 x 0.05 m
 STEPS = 2 * WINDOW_STEPS + 1
@@ -414,10 +414,28 @@ def test_exploration_prefers_the_push_expected_to_tell_the_contexts_apart():
 def test_policy_comparison_counts_sessions_paired():
     rows = []
     for session, (chosen, random) in enumerate([(1, 3), (1, 2), (2, 2), (2, 1)]):
-        rows += [{"object": "box", "session": session, "policy": "information", "push": k + 1} for k in range(chosen)]
-        rows += [{"object": "box", "session": session, "policy": "random", "push": k + 1} for k in range(random)]
-    table = policy_comparison(pd.DataFrame(rows)).set_index("object")
+        for length, policy, pushes in (("whole", "information", chosen), ("whole", "random", random),
+                                       ("short", "information", random), ("short", "random", chosen)):
+            rows += [{"length": length, "object": "box", "session": session, "policy": policy, "push": k + 1}
+                     for k in range(pushes)]
+    table = policy_comparison(pd.DataFrame(rows))
     assert table["policy"].eq("information").all()  # a policy the sessions did not use gets no rows
-    assert table.loc["box", ["fewer", "same", "more"]].tolist() == [2, 1, 1]
-    assert table.loc["box", "pushes_policy"] == 1.5 and table.loc["box", "pushes_random"] == 2.0
-    assert table.loc["all", "sessions"] == 4 and 0.0 < table.loc["all", "p_value"] <= 1.0
+    whole, short = (table[table["length"] == length].set_index("object") for length in ("whole", "short"))
+    assert whole.loc["box", ["fewer", "same", "more"]].tolist() == [2, 1, 1]
+    assert short.loc["box", ["fewer", "same", "more"]].tolist() == [1, 1, 2]  # each length compared apart
+    assert whole.loc["box", "pushes_policy"] == 1.5 and whole.loc["box", "pushes_random"] == 2.0
+    assert whole.loc["all", "sessions"] == 4 and 0.0 < whole.loc["all", "p_value"] <= 1.0
+
+
+def test_a_short_push_stops_after_its_first_window_reaching_the_object(pushes):
+    trial = pushes["slides"][0]  # the finger starts 2 mm from the box, so it reaches it in the first window
+    windows = len(window_starts(STEPS))
+    push = {"trial": trial.trial, "residuals": np.zeros((2, windows, 6)), "contact": np.ones(windows, dtype=bool),
+            "predictions": np.repeat(trial.T_world_object[None], 2, axis=0)}
+    short, cut = shortened(trial, push, 0.01)
+    assert len(short.finger) == len(short.T_world_object) == WINDOW_STEPS + 1 and len(window_starts(WINDOW_STEPS + 1)) == 1
+    assert cut["residuals"].shape == (2, 1, 6) and cut["contact"].shape == (1,) and cut["predictions"].shape[1] == 16
+    assert np.array_equal(short.T_world_object, trial.T_world_object[:WINDOW_STEPS + 1])
+    away = PushTrial(trial.trial, BOX, trial.T_world_object, trial.finger - [0.0, 0.5, 0.0], trial.T_world_object_true)
+    kept, entry = shortened(away, push, 0.01)
+    assert kept is away and entry is push  # a push that never reaches the object stays whole
