@@ -22,6 +22,10 @@ EXPECTED_FAILURES = {check: "sample weights are not repetitions for boosting" fo
                      ("check_sample_weight_equivalence_on_dense_data", "check_sample_weight_equivalence_on_sparse_data")}
 
 
+# The checks test the API, not the fit: ten boosting rounds are checked as 200 would be, far sooner.
+CHECKED_SMALL = {"adaboost": {"rounds": 10}}
+
+
 def classifier_of(pipeline):
     """The pipeline's classifier; for the SVM, the SVC its Platt calibration wraps (the calibration's
     own cross-validation cannot run on check_estimator's few-sample data)."""
@@ -34,7 +38,8 @@ def classifier_of(pipeline):
 def test_one_shot_classifiers_pass_scikit_learns_checks_and_its_model_selection(name):
     # A Pipeline rebuilds its steps in fit, which check_estimator forbids: its classifier is checked
     # alone, the whole pipeline through scikit-learn's model selection and its probabilities.
-    check_estimator(classifier_of(ONE_SHOT[name]()), expected_failed_checks=EXPECTED_FAILURES)
+    checked = classifier_of(ONE_SHOT[name](**CHECKED_SMALL.get(name, {})))
+    check_estimator(checked, expected_failed_checks=EXPECTED_FAILURES)
     rng = np.random.default_rng(0)
     X = rng.normal(size=(80, 5)) * [1.0, 10.0, 100.0, 1.0, 1.0]
     y = (X[:, 0] + X[:, 1] / 10.0 > 0).astype(int)
