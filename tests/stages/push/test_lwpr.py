@@ -202,4 +202,5 @@ def test_wrong_shapes_and_parameters_raise_value_error(call):
 
 @pytest.mark.filterwarnings("ignore::sklearn.exceptions.SkipTestWarning")
 def test_sklearn_estimator_checks():
-    check_estimator(LWPRRegressor())
+    # Two passes rather than ten: the checks test the contract, and fit's repeated passes are still made.
+    check_estimator(LWPRRegressor(n_epochs=2))
