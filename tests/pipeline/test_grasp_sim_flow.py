@@ -12,7 +12,8 @@ def grasp_config(*overrides):
 
 
 def test_a_small_run_records_balanced_grasps_and_re_extracts_to_the_same_tables(tmp_path):
-    config = grasp_config("objects=[cylinder]", "strategies=[side]", "per_class=1", "shards=1", "scales=[1.0]")
+    # Over the default scales the first two attempts give one grasp of each class; at scale 1 alone it takes 39.
+    config = grasp_config("objects=[cylinder]", "strategies=[side]", "per_class=1", "shards=1")
     out = run_flow("grasp-sim", config, tmp_path / "run", show_progress=False)
     grasps = pd.read_parquet(out / "tables" / "grasps.parquet")
     assert len(grasps) == 2 and grasps["stable"].sum() == 1
