@@ -1,4 +1,7 @@
-"""The demo flow end to end: outputs, caching across runs, re-processing, runners, independent readers."""
+"""The demo flow end to end: outputs, caching across runs, re-processing, independent readers.
+
+The dask runner is compared with the local one on a tiny push experiment (test_push_experiments).
+"""
 
 import json
 import subprocess
@@ -121,18 +124,6 @@ def test_reprocessing_from_recordings_skips_simulation(first_run, tmp_path):
     assert not any(name.startswith("simulate") for name in stages) and "evaluate" in stages
     # Same recordings by content, so extraction is a cache hit even from another folder.
     assert stages["extract"]["cache_hit"] and stages["extract-grasps"]["cache_hit"]
-
-
-def test_dask_runner_gives_the_same_tables(first_run, tmp_path, monkeypatch):
-    monkeypatch.setenv("DEXTER_HOME", str(tmp_path / "fresh-home"))  # nothing cached: really compute
-    dasked = tmp_path / "dask"
-    # The push tables are what is compared; the grasps would only add minutes.
-    run_flow("demo", demo_config("grasps=false", "plan_grasps=false", "real_grasps=false"), dasked,
-             runner="dask", workers=2, show_progress=False)
-    assert not any(stage["cache_hit"] for stage in manifest(dasked)["stages"].values())
-    for table in ("push_steps", "trials", "prediction_errors", "push_results", "push_summary"):
-        pd.testing.assert_frame_equal(pd.read_parquet(dasked / "tables" / f"{table}.parquet"),
-                                      pd.read_parquet(first_run / "tables" / f"{table}.parquet"))
 
 
 def test_every_rrd_verifies(first_run):

@@ -4,8 +4,10 @@ Sizes are far below the paper's (tens of training pushes, a few test pushes), so
 properties that already hold clearly at this size are asserted: the product of experts keeps the
 finger out of the object where LWPR does not (the paper's exp 3 claim), the physics baseline
 beats predicting no motion in its own world, and every flow tests on the data set its design
-names.
+names. The smallest run is also computed again on the dask runner, to the same tables.
 """
+
+import json
 
 import pandas as pd
 import pytest
@@ -19,13 +21,20 @@ SMALL = ["test_trials=4", "batch_size=8", "n_points=30", "rerun_trials=1"]
 LEARNED = ["multi_expert", "single_expert", "regression"]
 
 
+def small_config(flow, *overrides):
+    return configlib.to_dict(configlib.resolve(FLOWS[flow].config, overrides=[*SMALL, *overrides]))
+
+
 def run_small(flow, tmp_path_factory, *overrides):
-    config = configlib.to_dict(configlib.resolve(FLOWS[flow].config, overrides=[*SMALL, *overrides]))
-    return run_flow(flow, config, tmp_path_factory.mktemp(flow) / "run", show_progress=False)
+    return run_flow(flow, small_config(flow, *overrides), tmp_path_factory.mktemp(flow) / "run", show_progress=False)
 
 
 def predictors_flag(*names):
     return "predictors=[" + ",".join(f'"{name}"' for name in names) + "]"
+
+
+# Two simulate batches and a learned predictor besides the references: work for the dask runner to share out.
+EXP2 = ["trials=[4]", "folds=2", "batch_size=2", predictors_flag("regression", "static", "constant_velocity")]
 
 
 def summary(run):
@@ -52,11 +61,27 @@ def test_exp1_learning_curve_over_both_sizes_and_physics_beats_standing_still(ex
     assert "| exp1 |" in (exp1 / "report.md").read_text()
 
 
-def test_exp2_is_the_small_box_and_every_push_moves_it(tmp_path_factory):
-    run = run_small("push-exp2", tmp_path_factory, "trials=[8]", "folds=2", predictors_flag("static"))
-    assert set(trials_tested(run)["object"]) == {"small_box"}
+@pytest.fixture(scope="module")
+def exp2(tmp_path_factory):
+    return run_small("push-exp2", tmp_path_factory, *EXP2)
+
+
+def test_exp2_is_the_small_box_and_every_push_moves_it(exp2):
+    assert set(trials_tested(exp2)["object"]) == {"small_box"}
     # Predicting no motion is off by about the whole range exactly when every push moves the box.
-    assert 0.8 < summary(run).loc[(8, "static"), "E_av_norm"] < 1.2
+    assert 0.8 < summary(exp2).loc[(4, "static"), "E_av_norm"] < 1.2
+
+
+def test_the_dask_runner_gives_the_same_tables(exp2, tmp_path, monkeypatch):
+    monkeypatch.setenv("DEXTER_HOME", str(tmp_path / "fresh-home"))  # nothing cached: really compute
+    dasked = run_flow("push-exp2", small_config("push-exp2", *EXP2), tmp_path / "dask", runner="dask", workers=2,
+                      show_progress=False)
+    for run in (exp2, dasked):
+        stages = json.loads((run / "manifest.json").read_text())["stages"].values()
+        assert not any(stage["cache_hit"] for stage in stages)
+    for table in ("push_steps", "trials", "prediction_errors", "push_results", "push_summary"):
+        pd.testing.assert_frame_equal(pd.read_parquet(dasked / "tables" / f"{table}.parquet"),
+                                      pd.read_parquet(exp2 / "tables" / f"{table}.parquet"))
 
 
 def test_exp3_product_of_experts_keeps_the_finger_out_on_the_new_push_direction(tmp_path_factory):
