@@ -9,6 +9,7 @@ from pipeline.engine import run_flow
 from pipeline.flows import FLOWS
 
 SMALL_CAMERA = ["camera.width=160", "camera.height=120", "camera.focal_px=131"]
+FEW_PARTICLES = "filter.particles=20"  # the paper's 100 are for accuracy; 20 still see the object
 
 
 def run_small(flow, out, *overrides, from_dir=None):
@@ -24,7 +25,7 @@ def filmed(tmp_path_factory):
 
 
 def test_track_replays_recorded_episodes_through_every_tracker(filmed, tmp_path):
-    run = run_small("track", tmp_path / "run", "train_trials=6", "rerun_episodes=1", from_dir=filmed)
+    run = run_small("track", tmp_path / "run", "train_trials=6", "rerun_episodes=1", FEW_PARTICLES, from_dir=filmed)
     results = pd.read_parquet(run / "tables" / "track_results.parquet")
     assert set(results["motion_model"]) == {"static", "learned", "learned_sampling", "pure_prediction"}
     assert set(results["scenario"]) == {"replay"} and results["episode"].nunique() == 2
@@ -40,8 +41,10 @@ def test_track_replays_recorded_episodes_through_every_tracker(filmed, tmp_path)
 
 
 def test_track_exp_records_and_tracks_its_four_scenarios(tmp_path):
+    # Half the frames: what is checked is that every scenario is recorded and tracked.
     run = run_small("track-exp", tmp_path / "run", "pushes=1", "hard_pushes=1", "train_trials=6",
-                    "blur_subframes=2", "rerun_episodes=0", 'trackers=["static", "learned"]', *SMALL_CAMERA)
+                    "blur_subframes=2", "rerun_episodes=0", 'trackers=["static", "learned"]', FEW_PARTICLES,
+                    *SMALL_CAMERA, "camera.fps=15")
     summary = pd.read_parquet(run / "tables" / "track_summary.parquet")
     assert set(summary["scenario"]) == {"accuracy", "occlusion", "blur", "occlusion_blur"}
     assert set(summary["motion_model"]) == {"static", "learned"}
