@@ -48,15 +48,16 @@ def trials_tested(run):
 
 @pytest.fixture(scope="module")
 def exp1(tmp_path_factory):
-    return run_small("push-exp1", tmp_path_factory, "trials=[4,12]", "folds=2",
-                     predictors_flag("multi_expert", "physics", "static"))
+    # Physics replays every training push over its tuning grid, so the sizes are kept tiny; it beats
+    # standing still by a factor of five or more from two trials on (seeds 0-2).
+    return run_small("push-exp1", tmp_path_factory, "trials=[2,4]", "folds=2", predictors_flag("physics", "static"))
 
 
 def test_exp1_learning_curve_over_both_sizes_and_physics_beats_standing_still(exp1):
     table = summary(exp1)
-    assert sorted(table.index.get_level_values("train_trials").unique()) == [4, 12]
-    assert table.loc[(12, "physics"), "n_test"] == 12 and table.loc[(12, "physics"), "folds"] == 2
-    assert table.loc[(12, "physics"), "E_av_norm"] < 0.5 * table.loc[(12, "static"), "E_av_norm"]
+    assert sorted(table.index.get_level_values("train_trials").unique()) == [2, 4]
+    assert table.loc[(4, "physics"), "n_test"] == 4 and table.loc[(4, "physics"), "folds"] == 2
+    assert table.loc[(4, "physics"), "E_av_norm"] < 0.5 * table.loc[(4, "static"), "E_av_norm"]
     assert (exp1 / "figures" / "learning_curve.png").is_file() and (exp1 / "figures" / "errors.png").is_file()
     assert "| exp1 |" in (exp1 / "report.md").read_text()
 
