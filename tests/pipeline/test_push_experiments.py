@@ -18,7 +18,7 @@ from pipeline.flows import FLOWS
 from pipeline.flows.push_experiments import TEST_IDS
 
 SMALL = ["test_trials=4", "batch_size=8", "n_points=30", "rerun_trials=1"]
-LEARNED = ["multi_expert", "single_expert", "regression"]
+COMPARED = ["multi_expert", "regression"]  # what the claims compare; the single expert would only add time
 
 
 def small_config(flow, *overrides):
@@ -86,16 +86,18 @@ def test_the_dask_runner_gives_the_same_tables(exp2, tmp_path, monkeypatch):
 
 
 def test_exp3_product_of_experts_keeps_the_finger_out_on_the_new_push_direction(tmp_path_factory):
-    run = run_small("push-exp3", tmp_path_factory, "trials=[40]", predictors_flag(*LEARNED))
+    # From 20 trials on, by a factor of five or more in violations (seeds 0-2).
+    run = run_small("push-exp3", tmp_path_factory, "trials=[20]", predictors_flag(*COMPARED))
     tested = trials_tested(run)
     assert set(tested["family"]) == {"inside"} and tested.index.min() >= TEST_IDS
-    table = summary(run).loc[40]
+    table = summary(run).loc[20]
     assert table.loc["multi_expert", "violations"] < 0.5 * table.loc["regression", "violations"]
     assert table.loc["multi_expert", "E_av_norm"] < table.loc["regression", "E_av_norm"]
 
 
+# Exp 4 and the linked cylinders keep 40 trials: at 20 the order of the violations turns on the seed.
 def test_exp4_tests_on_the_box_and_the_product_violates_less_than_regression(tmp_path_factory):
-    run = run_small("push-exp4", tmp_path_factory, "trials=[40]", predictors_flag(*LEARNED))
+    run = run_small("push-exp4", tmp_path_factory, "trials=[40]", predictors_flag(*COMPARED))
     assert set(trials_tested(run)["object"]) == {"box"}
     violations = summary(run).loc[40, "violations"]
     assert violations["multi_expert"] < violations["regression"]
@@ -110,7 +112,7 @@ def test_exp5_flange_angles_vary_between_pushes(tmp_path_factory):
 
 
 def test_linked_cylinders_are_new_and_the_product_violates_less_than_regression(tmp_path_factory):
-    run = run_small("push-linked", tmp_path_factory, "trials=[40]", predictors_flag(*LEARNED))
+    run = run_small("push-linked", tmp_path_factory, "trials=[40]", predictors_flag(*COMPARED))
     trials = pd.read_parquet(run / "tables" / "trials.parquet")
     assert set(trials.loc[trials["dataset"] == "train", "object"]) == {"cylinder", "box"}
     assert set(trials_tested(run)["object"]) == {"linked_cylinders"}
