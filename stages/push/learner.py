@@ -9,9 +9,8 @@ transfers from the most probable module then, the context whose predictions came
 module explains the visit when the mean novelty score of the visit's pushes under it (how well
 it predicts each push open loop up to its first tumble: `stages.push.novelty`) is at least its
 threshold, the level its own context's held-out pushes fall below only at the chosen false
-creation rate. No module fits
-when none of the modules the mixture predicts with (those of posterior at least
-`contexts.PLAUSIBLE`) explains the visit. Judging every plausible module, not only the most
+creation rate. No module fits when none of the modules the mixture predicts with (those of
+posterior at least `contexts.PLAUSIBLE`) explains the visit. Judging every plausible module, not only the most
 probable one, keeps a context from being duplicated when another module briefly leads the
 posterior: the visit is new only if its own module, whichever it is, rejects it too, which its
 threshold makes as rare as the chosen false creation rate. The price: a plausible module of
