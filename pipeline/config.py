@@ -35,12 +35,21 @@ def resolve(config_class: type, config_file: Path | None = None, overrides: list
     for item in overrides:
         key, value = _parse_override(item)
         _set_dotted(values, key.split("."), value, config_class)
-    return _build(config_class, values, prefix="", source=config_file)
+    return _validated(_build(config_class, values, prefix="", source=config_file))
 
 
 def resolve_dict(config_class: type, values: dict[str, Any]) -> Any:
     """Build a config instance from an already-parsed dict (e.g. a stored manifest config)."""
-    return _build(config_class, values, prefix="", source=None)
+    return _validated(_build(config_class, values, prefix="", source=None))
+
+
+def _validated(config: Any) -> Any:
+    """Run the flow config's own checks. Its sections are checked by it, not here: a section the
+    flow does not use (the demo's real grasps without the shared data sets) must not fail it."""
+    validate = getattr(config, "validate", None)
+    if validate is not None:
+        validate()
+    return config
 
 
 def to_dict(config: Any) -> dict[str, Any]:
@@ -130,11 +139,7 @@ def _build(cls: type, values: dict[str, Any], prefix: str, source: Path | None) 
                 default, **{key: getattr(section, key) for key in given})
         else:
             kwargs[name] = _coerce(values[name], field_type, prefix + name, where)
-    config = cls(**kwargs)
-    validate = getattr(config, "validate", None)
-    if validate is not None:
-        validate()
-    return config
+    return cls(**kwargs)
 
 
 def _coerce(value: Any, expected: Any, key: str, where: Any) -> Any:

@@ -79,3 +79,15 @@ def test_overriding_one_key_of_a_section_keeps_the_flows_default_for_the_others(
     config = configlib.resolve(TrackExpConfig, None, ["camera.width=320", "filter.particles=50"])
     assert config.camera.enabled and config.camera.width == 320  # the flow turns the camera on
     assert config.filter.particles == 50 and config.filter.cue == "edge+hue"
+
+
+def test_a_section_the_flow_does_not_use_is_not_checked(tmp_path, monkeypatch):
+    from pipeline import configs
+    from pipeline.configs import GraspRealConfig
+
+    monkeypatch.setattr(configs, "SHARED_DATASETS", tmp_path / "absent")
+    config = configlib.resolve(DemoConfig, overrides=["real.skip_bad=true"])  # the demo skips real grasps then
+    assert config.real.skip_bad and not config.real.folder().is_dir()
+    with pytest.raises(InputError, match="not beside the project") as raised:
+        configlib.resolve(GraspRealConfig)
+    assert raised.value.field == "path"
