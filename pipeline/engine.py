@@ -7,7 +7,9 @@ name in Prefect.
 
 from __future__ import annotations
 
+import contextlib
 import datetime
+import os
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +52,30 @@ def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, fr
              runner: str = "local", workers: int = 2, show_progress: bool = True) -> Path:
     """Run a flow on the chosen runner; returns the run folder."""
     task_runner = make_task_runner(runner, workers)
-    result = dexter_flow.with_options(task_runner=task_runner)(
-        flow_name, config, str(out) if out else None, str(from_dir) if from_dir else None, runner, show_progress)
+    with _one_server_for_local_workers(runner):
+        result = dexter_flow.with_options(task_runner=task_runner)(
+            flow_name, config, str(out) if out else None, str(from_dir) if from_dir else None, runner,
+            show_progress)
     return Path(result)
+
+
+@contextlib.contextmanager
+def _one_server_for_local_workers(runner: str):
+    """Let a local dask cluster's workers report to the flow's temporary Prefect server.
+
+    Without a `PREFECT_API_URL`, every worker process would start a temporary server of its own
+    (some 25 s each). The flow's server is started first and its address is put in the environment
+    that the worker processes inherit.
+    """
+    if runner != "dask" or os.environ.get("PREFECT_API_URL"):
+        yield
+        return
+    from prefect.server.api.server import SubprocessASGIServer
+
+    server = SubprocessASGIServer()  # the one the flow's own client uses
+    server.start()
+    os.environ["PREFECT_API_URL"] = server.api_url
+    try:
+        yield
+    finally:
+        del os.environ["PREFECT_API_URL"]
