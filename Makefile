@@ -9,8 +9,8 @@ STAMP  := $(VENV)/.installed
 run: $(STAMP)           ## run the demo flow on the embedded default data
 	$(BIN)/dexter run demo
 
-test: $(STAMP)          ## run the test suite
-	$(BIN)/python -m pytest
+test: $(STAMP)          ## run the test suite, a test file per core (a file's tests share its fixtures)
+	$(BIN)/python -m pytest -n auto --dist loadfile
 
 bench: $(STAMP)         ## print the performance figures of DESIGN.md
 	$(BIN)/dexter bench
