@@ -755,6 +755,19 @@ SELF_EXTEND_POSTERIORS = table(
     ],
 )
 
+SELF_EXTEND_SCORES = table(
+    "self_extend_scores",
+    "push-self-extend: each module's novelty score of each push judged (pushes of a visit that has a module of "
+    "its own are not judged).",
+    [
+        field("order", pa.int32(), "", "position of the push in the sequence"),
+        *_VISIT_KEYS,
+        field("module", pa.string(), "", "module"),
+        field("score", pa.float64(), "1", "−log E_av^norm of its open-loop prediction of the push up to the first "
+                                          "tumble (NaN: the object moved too little to score)"),
+    ],
+)
+
 SELF_EXTEND_EXPLORATION = table(
     "self_extend_exploration",
     "push-self-extend: each push made in an exploration session, choosing among candidate pushes by expected "

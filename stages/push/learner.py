@@ -27,14 +27,14 @@ refined with another context's pushes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from stages.push.contexts import PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path
 from stages.push.modules import Module, fit_predictor, transferred_module
-from stages.push.novelty import predicted_score, steady_horizon
+from stages.push.novelty import predicted_score, push_score, steady_horizon
 from stages.push.trials import PushTrial
 from stages.push.windows import window_contact, window_residuals
 
@@ -62,6 +62,8 @@ class Decision:
             that are evidence (a push that misses the object tells nothing about its context).
         steady_steps: the push's steps before the object first tumbles, the ones its novelty
             score is over (`novelty.steady_horizon`).
+        scores: (M,) each module's novelty score of the push; empty once the visit has a module
+            of its own (nothing is judged then).
     """
 
     modules: tuple[str, ...]
@@ -75,6 +77,7 @@ class Decision:
     created_from: str = ""
     contact_windows: int = 0
     steady_steps: int = 0
+    scores: np.ndarray = field(default_factory=lambda: np.empty(0))
 
 
 def blend(trajectories: list[np.ndarray], weights: np.ndarray) -> np.ndarray:
@@ -109,6 +112,7 @@ class SelfExtendingLearner:
         self.params = params
         self.created = 0
         self.visit_trials: list[PushTrial] = []
+        self._open_loop: tuple[PushTrial | None, dict[int, np.ndarray]] = (None, {})
         self.new_visit()
 
     def new_visit(self) -> None:
@@ -153,12 +157,22 @@ class SelfExtendingLearner:
         """The visit's current posterior over the modules."""
         return np.exp(self.log_prior)
 
+    def open_loop(self, trial: PushTrial, index: int) -> np.ndarray:
+        """(T, 4, 4) module `index`'s open-loop prediction of the push, from its start pose along its
+        finger path; made once per push and module (`predict` and the novelty scores share it)."""
+        if self._open_loop[0] is not trial:
+            self._open_loop = (trial, {})
+        made = self._open_loop[1]
+        if index not in made:
+            made[index] = self.modules[index].predictor.predict_trajectory(trial.model, trial.T_world_object[0],
+                                                                           trial.finger)
+        return made[index]
+
     def predict(self, trial: PushTrial) -> np.ndarray:
         """(T, 4, 4) the push predicted open loop by the posterior-weighted modules."""
         weights = self.weights()
         used = np.nonzero(weights >= PLAUSIBLE)[0]
-        trajectories = [self.modules[i].predictor.predict_trajectory(trial.model, trial.T_world_object[0],
-                                                                     trial.finger) for i in used]
+        trajectories = [self.open_loop(trial, i) for i in used]
         return trajectories[0] if len(used) == 1 else blend(trajectories, weights[used])
 
     def log_likelihoods(self, trial: PushTrial) -> np.ndarray:
@@ -168,7 +182,7 @@ class SelfExtendingLearner:
 
     def scores(self, trial: PushTrial, horizon: int) -> np.ndarray:
         """(M,) each module's novelty score of the push over its first `horizon` steps."""
-        return np.array([predicted_score(m.predictor, trial, horizon) for m in self.modules])
+        return np.array([push_score(self.open_loop(trial, i), trial, horizon) for i in range(len(self.modules))])
 
     def _visit_judged(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(M,) each module's mean novelty score of the visit's scored pushes and (M,) its
@@ -193,8 +207,10 @@ class SelfExtendingLearner:
         novelty = threshold = np.nan
         explained_by = ""
         refined = None
+        scores = np.empty(0)
         if self.visit_module is None:  # does any plausible module explain this visit well enough?
-            self.visit_scores.append(self.scores(trial, horizon))
+            scores = self.scores(trial, horizon)
+            self.visit_scores.append(scores)
             judged = self._visit_judged()
             if judged is not None:
                 means, thresholds = judged
@@ -210,8 +226,9 @@ class SelfExtendingLearner:
         else:
             identified = names[best]
         created_from = self.modules[-1].sources[0] if created else ""
+        self._open_loop = (None, {})  # a module may have changed
         return Decision(names, posterior, identified, created, refined, novelty, threshold, explained_by, created_from,
-                        int(contact.sum()), horizon)
+                        int(contact.sum()), horizon, scores)
 
     def _cross_validate(self, created: str) -> None:
         """A created module's own density and thresholds, from its residuals and novelty scores

@@ -111,6 +111,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
     """Stage `self-extend`: the learner meets the sequence pushes visit by visit. Per push it
     predicts (before seeing it) and then observes. Writes `parts/learner.parquet` (one row per
     push), `tables/self_extend_posteriors.parquet` (the posterior after each window),
+    `tables/self_extend_scores.parquet` (each module's novelty score of each push judged),
     `rerun/self_extend.rrd` and the library it ends with, `models/library-final/`.
 
     Args:
@@ -121,7 +122,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
     known = {m.name for m in modules}
     by_id = {t.trial: t for t in trials_of(inputs, "sequence")}
     learner = SelfExtendingLearner(modules, calibration, params["finger_radius"], params)
-    rows, posteriors = [], []
+    rows, posteriors, scores = [], [], []
     with Recording(out_dir / "rerun" / "self_extend.rrd", "dexter", "push-self-extend", blueprint=blueprint) as rec:
         order = 0
         for visit, ids in enumerate(visits):
@@ -152,6 +153,8 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                     posteriors.extend({"order": order, "trial": trial.trial, "object": truth, "window": window,
                                        "step": window * WINDOW_STEPS, "module": name, "posterior": float(p)}
                                       for name, p in zip(decision.modules, posterior))
+                scores.extend({"order": order, "object": truth, "trial": trial.trial, "module": name, "score": float(score)}
+                              for name, score in zip(decision.modules, decision.scores))
                 _log_push(rec, order, trial, predicted, decision)
                 order += 1
             refined = learner.end_visit()
@@ -162,6 +165,8 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
     write_table(pd.DataFrame(rows), out_dir / "parts" / "learner.parquet", "self_extend_learner")
     write_table(pd.DataFrame(posteriors), out_dir / "tables" / "self_extend_posteriors.parquet",
                 "self_extend_posteriors")
+    write_table(pd.DataFrame(scores, columns=["order", "object", "trial", "module", "score"]),
+                out_dir / "tables" / "self_extend_scores.parquet", "self_extend_scores")
     save_library(learner.modules, out_dir / "models" / "library-final")
     return {"pushes": len(rows), "created": int(sum(r["created"] for r in rows)), "modules": len(learner.modules)}
 

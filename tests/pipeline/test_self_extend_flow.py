@@ -57,6 +57,11 @@ def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
     assert results["closest_known"].tolist()[0] == "polyflap"  # a known object's closest is another's module
     assert results["closest_known"].iloc[1] == results["closest_known"].iloc[2] in ("box", "polyflap")
     assert results["E_av_norm_closest_known"].notna().all()
+    scores = table(run, "self_extend_scores")  # every module judges each push of a visit without its own module
+    judged = scores.groupby("order")["module"].apply(list)
+    assert judged.loc[0] == ["box", "polyflap"] and 1 in judged.index
+    assert all(len(judged.loc[order]) == results["modules"].iloc[order] - results["created"].iloc[order]
+               for order in judged.index)
 
 
 def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(run):
