@@ -271,6 +271,25 @@ def test_the_mixture_predicts_with_the_posterior(library, calibration, pushes):
     assert learner.end_visit() == "turns" and len(learner.modules[1].trials) == 5
 
 
+def test_a_push_is_predicted_once_per_module_for_the_mixture_and_the_novelty_scores(
+        library, calibration, pushes, monkeypatch):
+    learner = SelfExtendingLearner(library, calibration)
+    calls = []
+    for module in library:
+        original = module.predictor.predict_trajectory
+        monkeypatch.setattr(module.predictor, "predict_trajectory",
+                            lambda *args, name=module.name, made=original: calls.append(name) or made(*args))
+    trial = pushes["turns"][8]
+    learner.predict(trial)  # both modules are plausible before the first push
+    decision = learner.observe(trial)  # and both score it, from the same predictions
+    assert calls == ["slides", "turns"]
+    horizon = steady_horizon(trial, window_contact(trial, learner.finger_radius))
+    assert np.allclose(decision.scores, [predicted_score(m.predictor, trial, horizon) for m in library])
+    calls.clear()
+    learner.observe(pushes["turns"][9])  # not predicted for the mixture: each module predicts it to score it
+    assert calls == ["slides", "turns"]
+
+
 def test_transferred_module_learns_local_experts_from_the_library(library, pushes):
     new = transferred_module("new", pushes["veers"][:1], library)
     scratch = train_module("scratch", pushes["veers"][:1])
