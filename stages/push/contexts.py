@@ -140,7 +140,7 @@ class Calibration:
             scored pushes (`novelty.visit_thresholds`); `POOLED` likewise.
         temperature: the posterior's weight of one window (`fit_temperature`).
         spread: the spread of one push's score within a known context, pooled, and its degrees
-            of freedom (`novelty.pooled_spread`), for modules of too few pushes to have their own.
+            of freedom (`novelty.pooled_spread`), which every module's thresholds are set with.
         rate: the false creation rate the thresholds were chosen for.
     """
 

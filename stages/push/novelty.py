@@ -19,11 +19,13 @@ less than `MIN_TRAVEL` are not divided by, since there the ratio is one of track
 tracker noise; a push whose object does not move that far within its horizon has no score.
 
 Thresholds (`visit_thresholds`) are the lower prediction bound of the mean score of a visit's
-pushes, from scores of a module on held-out pushes of its own context. A created module's own
-pushes are too few to estimate a spread (from two pushes the 2 % bound lies 16 standard
-deviations down and explains anything), so its spread is pooled over the known contexts'
-(`pooled_spread`): how much one push's score strays is taken to be about the same for every
-context, as it is for the known ones.
+pushes, from scores of a module on held-out pushes of its own context. The spread of one push's
+score is pooled over the known contexts (`pooled_spread`): it is taken to be about the same for
+every context (standard deviations 0.38 to 0.79 on seeds 0–2, where a context has 11 to 15
+scored pushes). A module's own scored pushes are often too few to estimate a spread of its own:
+a created module has a handful (from two, the 2 % bound lies 16 standard deviations down and
+explains anything), and an upright cylinder topples before it has moved `MIN_TRAVEL` in most
+pushes, which left 3 scored of 15, whose spread came out 0.07 on one seed and 1.05 on another.
 """
 
 from __future__ import annotations
@@ -108,3 +110,13 @@ def visit_thresholds(scores: np.ndarray, max_pushes: int, rate: float,
     quantile = student_t.ppf(rate, dof)
     return tuple(float(scores.mean() + quantile * deviation * np.sqrt(1.0 / k + 1.0 / n))
                  for k in range(1, max_pushes + 1))
+
+
+def context_thresholds(own_scores: dict[str, np.ndarray], max_pushes: int,
+                       rate: float) -> tuple[dict[str, tuple[float, ...]], tuple[float, int]]:
+    """Each known module's `visit_thresholds` from its scores on held-out pushes of its own
+    context, all with the spread pooled over them (`pooled_spread`), and that spread. A module
+    none of whose pushes is scored gets no thresholds of its own."""
+    spread = pooled_spread(list(own_scores.values()))
+    return {name: visit_thresholds(scores, max_pushes, rate, spread) for name, scores in own_scores.items()
+            if np.isfinite(scores).any()}, spread

@@ -30,7 +30,7 @@ from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_
 from stages.push.learner import SelfExtendingLearner
 from stages.push.library_stages import object_of, trials_of
 from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
-from stages.push.novelty import pooled_spread, push_score, steady_horizon, visit_thresholds
+from stages.push.novelty import context_thresholds, push_score, steady_horizon, visit_thresholds
 from stages.push.simulate import SAMPLE_HZ
 from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact
@@ -40,8 +40,8 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
     """Stage `calibrate-contexts`: from the validation pushes, each module's residual density (and
     a pooled one for created modules), the posterior's temperature and the novelty thresholds (per
     module, the `false_creation_rate` prediction bound of its mean novelty score over visits of
-    1 … `max_visit` of its own object's pushes, scored from the judged open-loop predictions; and
-    the spread of scores pooled over the modules, for created ones). A push's windows are judged
+    1 … `max_visit` of its own object's pushes, scored from the judged open-loop predictions, with
+    the spread of scores pooled over the modules). A push's windows are judged
     by its own module's density fitted without it. Writes `models/contexts.json`,
     `tables/self_extend_validation.parquet` (one row per validation push) and
     `tables/self_extend_thresholds.parquet`."""
@@ -64,17 +64,12 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
             likelihoods[i][m] = L
     evidence = [contact_evidence(L, p["contact"]) for L, p in zip(likelihoods, pushes)]
     temperature, _ = fit_temperature(evidence, truths)
-    own_scores = [scores[own[m], m] for m in range(len(names))]
-    try:
-        spread = pooled_spread(own_scores)
+    try:  # a module with no scored push is judged by the pooled thresholds
+        thresholds, spread = context_thresholds({name: scores[own[m], m] for m, name in enumerate(names)},
+                                                max_visit, false_creation_rate)
     except ValueError:
         raise ValueError("no known object has 2 validation pushes that move it before it tumbles: "
                          "more are needed (validation_trials)") from None
-    thresholds = {}
-    for name, own_score in zip(names, own_scores):  # of fewer than 2 scored pushes: the pooled spread, or all pooled
-        scored = np.isfinite(own_score).sum()
-        if scored:
-            thresholds[name] = visit_thresholds(own_score, max_visit, false_creation_rate, None if scored > 1 else spread)
     thresholds[POOLED] = visit_thresholds(scores[np.arange(len(pushes)), truths], max_visit, false_creation_rate)
     calibration = Calibration(densities, thresholds, temperature, spread, false_creation_rate)
     rows = []
@@ -153,8 +148,8 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
                     posteriors.extend({"order": order, "trial": trial.trial, "object": truth, "window": window,
                                        "step": window * WINDOW_STEPS, "module": name, "posterior": float(p)}
                                       for name, p in zip(decision.modules, posterior))
-                scores.extend({"order": order, "object": truth, "trial": trial.trial, "module": name, "score": float(score)}
-                              for name, score in zip(decision.modules, decision.scores))
+                scores.extend({"order": order, "object": truth, "trial": trial.trial, "module": name,
+                               "score": float(score)} for name, score in zip(decision.modules, decision.scores))
                 _log_push(rec, order, trial, predicted, decision)
                 order += 1
             refined = learner.end_visit()

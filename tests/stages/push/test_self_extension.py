@@ -17,8 +17,8 @@ from stages.push.exploration import (Spread, disagreement, divergences, expected
                                      outcome_likelihoods, policy_comparison, run_session, shortened)
 from stages.push.learner import SelfExtendingLearner, blend
 from stages.push.modules import load_library, save_library, train_module, transferred_module
-from stages.push.novelty import (pooled_spread, predicted_score, push_score, steady_horizon, visit_thresholds,
-                                 window_tumble)
+from stages.push.novelty import (context_thresholds, pooled_spread, predicted_score, push_score, steady_horizon,
+                                 visit_thresholds, window_tumble)
 from stages.push.objects import load_object
 from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals, window_starts
@@ -134,6 +134,17 @@ def test_a_few_pushes_borrow_the_pooled_spread_of_the_known_contexts():
     assert visit_thresholds(np.array([2.0]), 1, 0.02, (0.5, 40))[0] < 2.0  # one push is enough with a spread
     with pytest.raises(ValueError, match="at least 2 scored"):
         pooled_spread([np.array([1.0]), np.array([np.nan, 2.0])])
+
+
+def test_every_known_module_is_bounded_with_the_spread_pooled_over_the_known_contexts():
+    rng = np.random.default_rng(3)
+    own = {"box": rng.normal(2.0, 0.5, 15), "cylinder": np.append([1.87, 1.90, 1.95], np.full(12, np.nan)),
+           "never_scored": np.full(15, np.nan)}
+    thresholds, spread = context_thresholds(own, 3, 0.02)
+    assert spread == pooled_spread(list(own.values())) and set(thresholds) == {"box", "cylinder"}
+    assert thresholds["cylinder"] == visit_thresholds(own["cylinder"], 3, 0.02, spread)
+    assert thresholds["cylinder"][0] < 1.9 - 2 * spread[0]  # 3 close scores are not taken for a tight context
+    assert thresholds["box"] == visit_thresholds(own["box"], 3, 0.02, spread)
 
 
 def test_held_out_likelihoods_leave_each_push_out():
