@@ -700,9 +700,11 @@ SELF_EXTEND_BASELINES = table(
 SELF_EXTEND_TRANSFER = table(
     "self_extend_transfer",
     "push-self-extend: per new object, the errors on its held-out pushes of modules trained on its first sequence "
-    "pushes, from scratch and by transfer, against the number of pushes (the oracle's for reference).",
+    "pushes, from scratch and by transfer, against the number of pushes (the oracle's for reference); and the "
+    "errors of its transfer module and oracle on the held-out pushes of every other new object.",
     [
         field("object", pa.string(), "", "the new object"),
+        field("judged", pa.string(), "", "the new object whose held-out pushes are judged (itself or another)"),
         field("pushes_seen", pa.int32(), "1", "sequence pushes of the object the modules learned from"),
         field("model", pa.string(), "", "'scratch', 'transfer' or 'oracle' (trained on the object's oracle pushes)"),
         field("held_out", pa.int32(), "1", "held-out pushes of the object judged"),

@@ -95,7 +95,8 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
                          {**data, **library, **contexts})
     base = [ctx.submit(f"baselines[{name}]", baselines,
                        {"object": name, "visits": visits, "curve_pushes": config.pushes_per_visit if name in new else 0,
-                        **common}, {**data, **library, **contexts, "oracle": [module_of[name]]})
+                        "others": [other for other in new if other != name] if name in new else [], **common},
+                       {**data, **library, **contexts, "oracle": [module_of[name]]})
             for name in dict.fromkeys(config.sequence)]
     pool = [path for output in ctx.wait(judge("pool", True), label="judge") for path in output.values()]
     explored = ctx.submit("explore", explore, {"sessions": config.sessions, "candidates": config.candidates,

@@ -191,7 +191,7 @@ def _log_push(rec: Recording, order: int, trial: PushTrial, predicted: np.ndarra
 
 
 def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int]], params: dict,
-              n_points: int, seed: int, curve_pushes: int = 0) -> dict:
+              n_points: int, seed: int, curve_pushes: int = 0, others: tuple[str, ...] = ()) -> dict:
     """Stage `baselines[OBJECT]`: on each sequence push of one object, the error of the oracle (the
     module trained on the object's `library` or `oracle` pushes), of a module trained from
     scratch on the object's earlier sequence pushes, and of a module initialised by transfer and
@@ -202,7 +202,12 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     one, and no test of how likely its motion is under the library can find it new. Writes
     `parts/baselines-OBJECT.parquet`; with `curve_pushes`, also the errors on the object's
     `held_out` pushes of scratch and transfer after 1 … `curve_pushes` sequence pushes,
-    `parts/transfer-OBJECT.parquet`, a curve one push's error is too noisy to give."""
+    `parts/transfer-OBJECT.parquet`, a curve one push's error is too noisy to give. With `others`
+    (the other new objects), the curve also holds the transfer module's and the oracle's errors on
+    their held-out pushes: whether a module of this object, as young as the learner's, predicts
+    its own object better than another new one. Where it does not, no test of how well it
+    predicts a visit can tell that object from its own, and the learner refines it with the
+    other object instead of adding a module."""
     oracle: Module = joblib.load(inputs["oracle"][0])
     library = load_library(inputs["library"][0].parent)
     library = [m for m in library if m.name != object]  # what a new object's module could transfer from
@@ -236,22 +241,30 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     write_table(pd.DataFrame(rows), out_dir / "parts" / f"baselines-{object}.parquet", "self_extend_baselines")
     if not curve_pushes:
         return {"pushes": len(rows)}
-    held_out = trials_of(inputs, "held_out", object)
-    oracle_errors = [trajectory_error(oracle, trial, n_points, seed) for trial in held_out]
+    held_out = {name: trials_of(inputs, "held_out", name) for name in (object, *others)}
+
+    def errors(module: Module, judged: str) -> list[float]:
+        return [trajectory_error(module, trial, n_points, seed) for trial in held_out[judged]]
+
+    oracle_errors = {judged: errors(oracle, judged) for judged in held_out}
     curve = []
     for seen in range(1, min(curve_pushes, len(ids)) + 1):
         models = learned_from(seen)
-        errors_of = {"oracle": oracle_errors, **{name: [trajectory_error(module, trial, n_points, seed)
-                                                        for trial in held_out] for name, module in models.items()}}
-        for name, errors in errors_of.items():
-            curve.append({"object": object, "pushes_seen": seen, "model": name, "held_out": len(errors),
-                          "E_av_norm_mean": float(np.mean(errors)), "E_av_norm_median": float(np.median(errors)),
-                          "E_av_norm_sem": float(np.std(errors, ddof=1) / np.sqrt(len(errors))) if len(errors) > 1
-                          else np.nan,
-                          "transfer_from": models["transfer"].sources[0] if name == "transfer" else ""})
+        for judged in held_out:  # another object's pushes only by the learner's kind of module
+            errors_of = {"oracle": oracle_errors[judged],
+                         **{name: errors(module, judged) for name, module in models.items()
+                            if judged == object or name == "transfer"}}
+            for name, values in errors_of.items():
+                curve.append({"object": object, "judged": judged, "pushes_seen": seen, "model": name,
+                              "held_out": len(values), "E_av_norm_mean": float(np.mean(values)),
+                              "E_av_norm_median": float(np.median(values)),
+                              "E_av_norm_sem": float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1
+                              else np.nan,
+                              "transfer_from": models["transfer"].sources[0] if name == "transfer" else ""})
     write_table(pd.DataFrame(curve), out_dir / "parts" / f"transfer-{object}.parquet", "self_extend_transfer")
-    return {"pushes": len(rows), **{f"{r['model']}@{r['pushes_seen']}": round(r["E_av_norm_mean"], 3)
-                                    for r in curve if r["model"] != "oracle"}}
+    return {"pushes": len(rows), **{f"{r['model']}@{r['pushes_seen']}" + ("" if r["judged"] == object
+                                                                          else f" on {r['judged']}"):
+                                    round(r["E_av_norm_mean"], 3) for r in curve if r["model"] != "oracle"}}
 
 
 def trajectory_error(module: Module, trial: PushTrial, n_points: int, seed: int) -> float:

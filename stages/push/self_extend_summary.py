@@ -1,6 +1,6 @@
 """Stage `self-extend-summary` of `push-self-extend`: the learner's rows and the baselines in one
 table per push and one per object, and the figure of transfer against learning from scratch on
-each new object's held-out pushes."""
+each new object's held-out pushes (and of its modules on the other new objects' pushes)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 
 CURVE_COLORS = {"transfer": (0.1, 0.6, 0.2), "scratch": (0.9, 0.5, 0.1), "oracle": (0.2, 0.4, 1.0)}
+OTHER_COLORS = {"transfer": (0.45, 0.45, 0.45), "oracle": (0.7, 0.7, 0.7)}  # on another new object's pushes
 
 
 def summarise(out_dir: Path, inputs: dict) -> dict:
@@ -65,17 +66,23 @@ def results_summary(results: pd.DataFrame) -> pd.DataFrame:
 
 def plot_transfer(curve: pd.DataFrame, path: Path) -> None:
     """Mean E_av^norm on the held-out pushes (± one standard error) against the pushes learned
-    from, transfer vs scratch (and the oracle for reference), one panel per new object."""
+    from, transfer vs scratch (and the oracle for reference), one panel per new object; in grey,
+    its transfer module and oracle on another new object's held-out pushes."""
     objects = list(dict.fromkeys(curve["object"])) or [None]
     figure, axes = plt.subplots(1, len(objects), figsize=(5.2 * len(objects), 4.0), dpi=120, squeeze=False)
     for axis, object in zip(axes[0], objects):
-        for name in ("transfer", "scratch", "oracle"):
-            rows = curve[(curve["object"] == object) & (curve["model"] == name)].sort_values("pushes_seen")
-            if rows.empty:
-                continue
-            axis.errorbar(rows["pushes_seen"], rows["E_av_norm_mean"], yerr=rows["E_av_norm_sem"], marker="o",
-                          capsize=3, label=name, color=CURVE_COLORS[name], linestyle="--" if name == "oracle" else "-")
-        held_out = curve.loc[curve["object"] == object, "held_out"]
+        own = curve[curve["object"] == object]
+        for judged in dict.fromkeys(own["judged"]):
+            for name in ("transfer", "scratch", "oracle"):
+                rows = own[(own["judged"] == judged) & (own["model"] == name)].sort_values("pushes_seen")
+                if rows.empty:
+                    continue
+                other = judged != object
+                axis.errorbar(rows["pushes_seen"], rows["E_av_norm_mean"], yerr=rows["E_av_norm_sem"], marker="o",
+                              capsize=3, label=f"{name}, on {judged}" if other else name,
+                              color=OTHER_COLORS[name] if other else CURVE_COLORS[name],
+                              linestyle="--" if name == "oracle" else ":" if other else "-")
+        held_out = own.loc[own["judged"] == object, "held_out"]
         axis.xaxis.set_major_locator(MaxNLocator(integer=True))
         axis.set_xlabel("pushes of the object learned from")
         axis.set_ylabel("$E_{av}^{norm}$, mean over held-out pushes")

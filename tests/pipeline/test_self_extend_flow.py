@@ -20,7 +20,7 @@ from stages.common.rerun_log import summarize_rrd, verify_rrd
 from stages.push.exploration import POLICIES
 from stages.push.library_stages import trials_of
 
-TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj"]', "sequence=[box,wedge,wedge]", "pushes_per_visit=1",
+TINY = ["known=[box,polyflap]", 'new=["datasets/objects/wedge.obj",small_box]', "sequence=[box,wedge,wedge]", "pushes_per_visit=1",
         "library_trials=4", "validation_trials=2", "held_out_trials=1", "pool_trials=2", "candidates=2", "sessions=1", "batch_size=6",
         "n_points=30", "popsize=2", "maxiter=4"]
 
@@ -66,13 +66,19 @@ def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
 
 def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(run):
     curve = table(run, "self_extend_transfer")
-    assert set(curve["object"]) == {"wedge"} and curve["pushes_seen"].tolist() == [1, 1, 1]  # one push a visit
-    assert sorted(curve["model"]) == ["oracle", "scratch", "transfer"] and (curve["held_out"] == 1).all()
+    assert set(curve["object"]) == {"wedge"}  # the small box is new but never met in the sequence
+    own = curve[curve["judged"] == "wedge"]
+    assert own["pushes_seen"].tolist() == [1, 1, 1]  # one push a visit
+    assert sorted(own["model"]) == ["oracle", "scratch", "transfer"] and (curve["held_out"] == 1).all()
     assert curve["E_av_norm_mean"].notna().all() and curve["E_av_norm_sem"].isna().all()  # one held-out push
-    sources = curve.set_index("model")["transfer_from"]
+    sources = own.set_index("model")["transfer_from"]
     assert sources["oracle"] == sources["scratch"] == "" and sources["transfer"] in ("box", "polyflap")
+    other = curve[curve["judged"] == "small_box"].set_index("model")  # the other new object, by the learner's kind
+    assert sorted(other.index) == ["oracle", "transfer"] and other.loc["transfer", "transfer_from"] == sources["transfer"]
+    assert not np.isclose(other.loc["oracle", "E_av_norm_mean"], own.set_index("model").loc["oracle", "E_av_norm_mean"])
     trials = table(run, "trials")
-    assert (trials.loc[trials["dataset"] == "held_out", "object"] == "wedge").sum() == 1
+    held_out = trials.loc[trials["dataset"] == "held_out", "object"]
+    assert sorted(held_out) == ["small_box", "wedge"]
 
 
 def test_calibration_is_chosen_on_the_validation_pushes(run):
