@@ -90,8 +90,7 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
     write_table(pd.DataFrame([{"module": name, "pushes": k + 1, "threshold": t} for name, values in thresholds.items()
                               for k, t in enumerate(values)]),
                 out_dir / "tables" / "self_extend_thresholds.parquet", "self_extend_thresholds")
-    with AtomicFile(out_dir / "models" / "contexts.json") as out:
-        out.file.write(calibration.to_json().encode())
+    save_calibration(calibration, out_dir / "models" / "contexts.json")
     return {"temperature": round(temperature, 4), "accuracy": round(float(np.mean([r["correct"] for r in rows])), 3),
             **{f"threshold[{name}]": round(t[0], 2) for name, t in thresholds.items()}}
 
@@ -101,13 +100,20 @@ def load_calibration(path: Path) -> Calibration:
     return Calibration.from_json(Path(path).read_text())
 
 
+def save_calibration(calibration: Calibration, path: Path) -> None:
+    with AtomicFile(path) as out:
+        out.file.write(calibration.to_json().encode())
+
+
 def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params: dict, n_points: int,
                 seed: int, blueprint: dict | None = None) -> dict:
     """Stage `self-extend`: the learner meets the sequence pushes visit by visit. Per push it
     predicts (before seeing it) and then observes. Writes `parts/learner.parquet` (one row per
     push), `tables/self_extend_posteriors.parquet` (the posterior after each window),
     `tables/self_extend_scores.parquet` (each module's novelty score of each push judged),
-    `rerun/self_extend.rrd` and the library it ends with, `models/library-final/`.
+    `rerun/self_extend.rrd`, the library it ends with, `models/library-final/`, and the calibration
+    it ends with, `models/contexts-final.json` (with the densities and thresholds of the modules it
+    created, from each one's pushes predicted by the module refitted without them).
 
     Args:
         visits: trial ids of the sequence, one list per visit of an object.
@@ -163,6 +169,7 @@ def self_extend(out_dir: Path, inputs: dict, *, visits: list[list[int]], params:
     write_table(pd.DataFrame(scores, columns=["order", "object", "trial", "module", "score"]),
                 out_dir / "tables" / "self_extend_scores.parquet", "self_extend_scores")
     save_library(learner.modules, out_dir / "models" / "library-final")
+    save_calibration(learner.calibration, out_dir / "models" / "contexts-final.json")
     return {"pushes": len(rows), "created": int(sum(r["created"] for r in rows)), "modules": len(learner.modules)}
 
 

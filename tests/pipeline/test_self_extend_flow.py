@@ -52,6 +52,9 @@ def test_every_push_of_the_sequence_is_met_in_order_with_its_baselines(run):
     assert [m["name"] for m in library][:2] == ["box", "polyflap"]
     assert [m["origin"] for m in library] == ["trained"] * 2 + ["created"] * created
     assert sum(m["pushes"] for m in library) >= 2 * 4  # refined pushes are added, never dropped
+    final = json.loads((run / "models" / "contexts-final.json").read_text())
+    assert set(final["thresholds"]) >= {"box", "polyflap", "*"} and final["temperature"] > 0
+    assert set(final["thresholds"]) - {"box", "polyflap", "*"} <= {m["name"] for m in library[2:]}  # created ones
     assert results.loc[first, "transfer_from"].eq("").all()
     assert results.loc[~first, "transfer_from"].isin(["box", "polyflap"]).all()  # one module of the library
     assert results["closest_known"].tolist()[0] == "polyflap"  # a known object's closest is another's module
