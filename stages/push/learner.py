@@ -15,7 +15,11 @@ probable one, keeps a context from being duplicated when another module briefly 
 posterior: the visit is new only if its own module, whichever it is, rejects it too, which its
 threshold makes as rare as the chosen false creation rate. The price: a plausible module of
 loose threshold (an imprecise one) explains almost any visit, so creation waits until the
-posterior rules it out.
+posterior rules it out. It rules a module out only once two of the visit's pushes have touched
+the object (`RULE_OUT_PUSHES`): the first push's windows alone, judged from a uniform prior, can
+leave the visit's own module below plausible (seen: a created module of 5 pushes at 0.001 after
+the first push of its object's next visit, 1.000 after the second), and one push is too little
+evidence to add a module on.
 
 A known module learns a visit's pushes only when the visit ends (`end_visit`), if the learner is
 confident of it then and it explains the whole visit itself. Refined push by push, a known
@@ -40,6 +44,7 @@ from stages.push.windows import window_contact, window_residuals
 
 REFINE_CONFIDENCE = 0.9  # a visit refines the most probable module only when it is at least this sure
 CREATED_PRIOR = 0.999  # the visit's belief in the module just created for it
+RULE_OUT_PUSHES = 2  # pushes of a visit touching the object before the posterior can rule a module out
 
 
 @dataclass(frozen=True)
@@ -123,6 +128,7 @@ class SelfExtendingLearner:
         self.visit_trials = []
         self.visit_scores: list[np.ndarray] = []  # per push, (M,) novelty scores
         self.visit_module: str | None = None  # the module created in this visit
+        self.visit_evidence = 0  # the visit's pushes that touched the object
 
     def end_visit(self) -> str | None:
         """The object is taken away: the most probable module learns the visit's pushes if the
@@ -203,6 +209,7 @@ class SelfExtendingLearner:
         posterior = posterior_path(contact_evidence(L, contact), self.log_prior, self.calibration.temperature)
         self.log_prior = np.log(np.maximum(posterior[-1], 1e-300))
         self.visit_trials.append(trial)
+        self.visit_evidence += bool(contact.any())
         best = int(np.argmax(posterior[-1]))
         novelty = threshold = np.nan
         explained_by = ""
@@ -214,7 +221,8 @@ class SelfExtendingLearner:
             judged = self._visit_judged()
             if judged is not None:
                 means, thresholds = judged
-                closest = closest_explanation(means, thresholds, posterior[-1])
+                weighed = posterior[-1] if self.visit_evidence >= RULE_OUT_PUSHES else np.ones(len(names))
+                closest = closest_explanation(means, thresholds, weighed)
                 novelty, threshold, explained_by = float(means[closest]), float(thresholds[closest]), names[closest]
         created = bool(novelty < threshold)
         if created:

@@ -82,7 +82,7 @@ def calibrate(out_dir: Path, inputs: dict, *, false_creation_rate: float, max_vi
                "steady_steps": horizon}
         if np.isfinite(score).all():
             limits = np.array([calibration.threshold(n, 1) for n in names])
-            closest = closest_explanation(score, limits, posterior[-1])
+            closest = closest_explanation(score, limits, np.ones(len(names)))  # a visit's first push
             row.update(novelty=float(score[closest]), threshold=float(limits[closest]), explained_by=names[closest],
                        would_create=bool(score[closest] < limits[closest]))
         rows.append(row)

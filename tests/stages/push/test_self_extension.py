@@ -180,11 +180,12 @@ def test_two_different_synthetic_contexts_are_told_apart(library, calibration, p
 def test_an_out_of_library_context_creates_one_module_an_in_library_one_none(library, calibration, pushes):
     learner = SelfExtendingLearner(library, calibration)
     decisions = [learner.observe(trial) for trial in pushes["veers"][:4]]
-    assert decisions[0].created and decisions[0].novelty < decisions[0].threshold
-    nearest = decisions[0].modules[int(np.argmax(decisions[0].posterior[-1]))]
-    assert learner.modules[-1].sources == (nearest,) and decisions[0].created_from == nearest
-    assert not any(d.created for d in decisions[1:])
-    assert all(d.identified == "new-1" == d.refined for d in decisions[1:])
+    assert not decisions[0].created and decisions[0].explained_by == "turns"  # no module ruled out by one push
+    assert decisions[1].created and decisions[1].novelty < decisions[1].threshold  # by two, every plausible one rejects
+    nearest = decisions[1].modules[int(np.argmax(decisions[1].posterior[-1]))]
+    assert learner.modules[-1].sources == (nearest,) and decisions[1].created_from == nearest
+    assert not any(d.created for d in decisions[2:])
+    assert all(d.identified == "new-1" == d.refined for d in decisions[2:])
     assert learner.names == ("slides", "turns", "new-1") and len(learner.modules[-1].trials) == 4
     assert "new-1" not in learner.calibration.densities  # judged by the pooled calibration until the visit ends
     learner.new_visit()
@@ -215,16 +216,18 @@ def test_a_visit_another_plausible_module_explains_is_neither_new_nor_refines_th
     assert not decision.created and decision.explained_by == "turns" and decision.threshold == -1e9
     assert decision.identified == "slides" and learner.end_visit() is None and len(learner.modules[0].trials) == 4
     learner = SelfExtendingLearner(library, judged)
-    learner.log_prior = np.log([1 - 1e-5, 1e-5])  # "turns" all but ruled out: nothing plausible explains it
-    decision = learner.observe(pushes["slides"][8])
+    learner.log_prior = np.log([1 - 1e-5, 1e-5])  # "turns" all but ruled out
+    first = learner.observe(pushes["slides"][8])  # one push rules no module out: "turns" explains it
+    assert not first.created and first.explained_by == "turns"
+    decision = learner.observe(pushes["slides"][9])  # from the second on, nothing plausible explains the visit
     assert decision.created and decision.explained_by == "slides" and learner.names[-1] == "new-1"
     assert decision.created_from == "slides" and learner.modules[-1].sources == ("slides",)  # the most probable
 
 
 def test_a_push_that_misses_the_object_is_no_evidence(library, calibration, pushes):
     learner = SelfExtendingLearner(library, calibration)
-    touching = learner.observe(pushes["veers"][0])
-    assert touching.contact_windows == 2 and touching.created
+    touching = [learner.observe(trial) for trial in pushes["veers"][:2]]
+    assert [d.contact_windows for d in touching] == [2, 2] and touching[1].created
     learner.new_visit()
     missed = pushes["veers"][1]
     finger = missed.finger + [0.0, 0.3, 0.0]  # passes the box by, 0.3 m to its side
