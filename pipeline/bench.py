@@ -84,7 +84,7 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
         fitted = time.perf_counter() - started
         started = time.perf_counter()
         for trial in test:
-            predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
+            predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
         per_push = (time.perf_counter() - started) / len(test)
         steps = len(test[0].finger) - 1
         rows.append({"predictor": name, "training trials": len(train), "fit s": fitted, "s per push": per_push,

@@ -197,7 +197,7 @@ def shortened(trial: PushTrial, push: dict, finger_radius: float) -> tuple[PushT
     windows = int(reaching[0]) + 1
     steps = windows * WINDOW_STEPS + 1
     short = PushTrial(trial.trial, trial.model, trial.T_world_object[:steps], trial.finger[:steps],
-                      trial.T_world_object_true[:steps])
+                      trial.T_world_object_true[:steps], trial.planned_finger[:steps])
     return short, {**push, "residuals": push["residuals"][:, :windows], "contact": push["contact"][:windows],
                    "predictions": push["predictions"][:, :steps]}
 

@@ -2,7 +2,7 @@
 Rodriguez (2017) on the MIT pushing data set, so that our forward models can be set beside theirs.
 
 For every step of a test push, a predictor starts from the object's true pose and the finger's
-motion over the step, and predicts where the object ends (a rollout of one step, so that every
+planned motion over the step, and predicts where the object ends (a rollout of one step, so that every
 predictor, the physics replay too, is asked the same way); the change (dx, dy, dyaw) is taken in
 the object's frame at the step's start. NMSE is each component's mean squared error divided by the
 variance of its true value over the test steps, averaged over the three components: 1 is no better
@@ -31,7 +31,7 @@ def planar_change(T_from: np.ndarray, T_to: np.ndarray) -> np.ndarray:
 def one_step_changes(predictor: PushPredictor, trial: PushTrial) -> tuple[np.ndarray, np.ndarray]:
     """(true, predicted), each (T-1, 3): every step's planar change, from the true pose at its start."""
     truth = trial.T_world_object_true
-    predicted = np.stack([predictor.predict_trajectory(trial.model, truth[k], trial.finger[k:k + 2])[-1]
+    predicted = np.stack([predictor.predict_trajectory(trial.model, truth[k], trial.planned_finger[k:k + 2])[-1]
                           for k in range(len(truth) - 1)])
     return planar_change(truth[:-1], truth[1:]), planar_change(truth[:-1], predicted)
 

@@ -11,6 +11,7 @@ from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor
 from stages.push.experts import SHAPE_HEADINGS, ExpertPredictor, training_samples, turned_about
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
+from stages.push import physics
 from stages.push.physics import PhysicsPredictor
 from stages.push.regression import RegressionPredictor
 from stages.push.simulate import simulate_batch
@@ -51,12 +52,37 @@ def test_static_and_constant_velocity_by_their_definitions(boxes):
 
 
 def test_physics_baseline_tuned_on_its_own_nominal_world_replays_it(boxes):
-    predictor = PhysicsPredictor(ground_friction=(0.3, 0.45), finger_friction=(0.3,), tuning_trials=3).fit(boxes[:6])
-    assert predictor.ground_friction_ == 0.45
+    predictor = PhysicsPredictor(ground_friction=(0.3, 0.45), finger_friction=(0.3,), com_shift=(0.0,),
+                                 tuning_trials=6).fit(boxes[:6])
+    assert predictor.ground_friction_ == 0.45 and predictor.com_offset_ == (0.0, 0.0, 0.0)
+    assert len(predictor.tuning_scores_) == 2
     trial = boxes[7]
-    replay = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
-    # Only the tracker noise of the start pose and the finger's recorded lag separate it from the truth.
+    replay = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
+    # Only the tracker noise of the start pose and the world's spinning friction separate it from the truth.
     assert error(trial, replay)["E_av"] < 0.01
+
+
+HIDDEN = WorldParams(ground_friction=0.52, ground_friction_variation=0.23, finger_friction=0.27,
+                     spinning_friction=0.0037, rolling_friction=0.0011, restitution=0.21, mass_scale=1.37,
+                     com_offset=(0.013, -0.011, 0.002))
+
+
+def test_physics_baseline_receives_no_hidden_world_parameter(tmp_path, monkeypatch):
+    trials = pushes(tmp_path, "box", range(3), world=HIDDEN)
+    built, world = [], physics.PushWorld
+    monkeypatch.setattr(physics, "PushWorld", lambda model, params, *a, **k: built.append(params) or
+                        world(model, params, *a, **k))
+    predictor = PhysicsPredictor(ground_friction=(0.45,), finger_friction=(0.3,), com_shift=(0.0, 0.01),
+                                 tuning_trials=2).fit(trials[:2])
+    predictor.predict_trajectory(trials[2].model, trials[2].T_world_object[0], trials[2].planned_finger)
+    assert len(built) == 2 * 3 + 1  # the friction point, then one more per centre-of-mass axis; the replay
+    known = {"finger_radius", "finger_max_force", "solver_iterations"}  # the robot's and the simulator's own
+    for params in built:
+        for name, value in asdict(params).items():
+            assert name in known or value != getattr(HIDDEN, name), name
+            assert name in known or value != getattr(WorldParams(), name) or name in (
+                "ground_friction", "finger_friction", "mass_scale", "rolling_friction", "restitution"), name
+        assert params.ground_friction_variation == 0.0 and params.com_offset[2] == 0.0
 
 
 def test_single_expert_recalls_a_push_it_learned_from(boxes):
