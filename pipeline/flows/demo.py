@@ -17,7 +17,8 @@ from pipeline.run import RunContext
 from stages.push.extract import extract_push
 from stages.push.simulate import DEFAULT_DATASET
 
-TRACK_ID = 1_000_000  # the camera push's trial id, apart from the forward models' pushes
+FIRST_ID = 10_000_000  # the forward models' pushes, apart from the self-extension's (ids 0 to 5 999 999)
+TRACK_ID = 11_000_000  # the camera push's trial id
 
 
 def demo(ctx: RunContext, config: DemoConfig) -> None:
@@ -32,7 +33,7 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
     if ctx.from_dir is not None:
         episodes = recordings_from(ctx)
     else:
-        parts = [DatasetPart(DEFAULT_DATASET, config.object, config.family, list(range(config.trials)))]
+        parts = [DatasetPart(DEFAULT_DATASET, config.object, config.family, list(range(FIRST_ID, FIRST_ID + config.trials)))]
         if config.track_pushes:
             parts.append(DatasetPart("track", config.object, config.family,
                                      [TRACK_ID + i for i in range(config.track_pushes)], camera=config.track_camera))

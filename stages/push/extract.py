@@ -32,10 +32,17 @@ def extract_push(out_dir: Path, inputs: dict, *, blueprint: dict | None = None, 
 
     Args:
         camera_trials: how many trials (the first ones) show their camera frames in Rerun.
+
+    Raises:
+        InputError: two recordings hold a trial of the same id (their steps would merge).
     """
-    steps, trials = [], []
+    steps, trials, source = [], [], {}
     for path in sorted(inputs["episodes"]):
         batch_steps, batch_trials = read_push_recording(Path(path))
+        for trial in batch_trials["trial"]:
+            if trial in source:
+                raise InputError(f"trial {trial} is also in {source[trial].name}", source=path, field="trial/*")
+            source[trial] = Path(path)
         steps.append(batch_steps)
         trials.append(batch_trials)
     steps_table = pd.concat(steps, ignore_index=True).sort_values(["trial", "step"], ignore_index=True)

@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from pipeline import config as configlib
 from pipeline.configs import DemoConfig
 from pipeline.engine import run_flow
-from pipeline.flows.demo import TRACK_ID
+from pipeline.flows.demo import FIRST_ID, TRACK_ID
 from schemas.channels import GRASP_TOPICS, PUSH_REQUIRED_TOPICS, TOUCH_TOPICS
 from stages.common.rerun_log import rerun_executable, verify_rrd
 
@@ -61,7 +61,7 @@ def test_run_folder_has_every_part(first_run):
         f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")} | {
         "stability-adaboost-tactile_joints.joblib"}
     steps = pd.read_parquet(first_run / "tables" / "push_steps.parquet")
-    assert sorted(steps["trial"].unique()) == [0, 1, 2, 3, TRACK_ID]  # and the filmed push, tracked
+    assert sorted(steps["trial"].unique()) == [FIRST_ID + k for k in range(4)] + [TRACK_ID]  # and the filmed push, tracked
     assert steps.groupby("trial").size().tolist() == [151] * 5
     tracked = pd.read_parquet(first_run / "tables" / "track_summary.parquet").set_index("motion_model")
     assert list(tracked.index) == ["static", "learned", "pure_prediction"]

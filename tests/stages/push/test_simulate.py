@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from schemas.channels import CHANNELS, PUSH_REQUIRED_TOPICS
+from schemas.errors import InputError
 from stages.common import se3
 from stages.common.mcap_io import RecordingReader
 from stages.push.camera import CameraParams
@@ -37,6 +38,14 @@ def test_same_seed_gives_identical_recordings_and_tables(tmp_path):
                (tmp_path / "b" / "tables" / f"{table}.parquet").read_bytes()
     other = simulate(tmp_path / "c", trials=(0, 1), seed=1)
     assert other.read_bytes() != first.read_bytes()
+
+
+def test_two_recordings_of_one_trial_id_are_refused_not_merged(tmp_path):
+    first, second = simulate(tmp_path / "a", trials=(0,)), simulate(tmp_path / "b", trials=(0,), seed=1)
+    with pytest.raises(InputError, match="trial 0 is also in batch-0000.mcap") as error:
+        extract_push(tmp_path / "out", {"episodes": [first, second]})
+    assert error.value.field == "trial/*"
+    assert not (tmp_path / "out" / "tables").exists()
 
 
 def test_trial_randomness_does_not_depend_on_the_batch(tmp_path):
