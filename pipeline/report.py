@@ -121,9 +121,10 @@ def _stages(manifest: dict) -> str:
 
 
 def paper_comparison(summary: pd.DataFrame) -> str:
-    """Our largest training size beside the paper's Table I, predictor by predictor."""
+    """Our largest training pool beside the paper's Table I, predictor by predictor (the paper's
+    sizes are its pools: 9, 90 or 900 trials, of which cross-validation learns from all but a fold)."""
     paper = pd.read_csv(PAPER_TABLE)
-    largest = summary[summary["train_trials"] == summary["train_trials"].max()]
+    largest = summary[summary["pool_trials"] == summary["pool_trials"].max()]
     if largest.empty:
         return "*(no results)*"
     if not set(largest["experiment"]) & set(paper["experiment"]):
@@ -132,8 +133,8 @@ def paper_comparison(summary: pd.DataFrame) -> str:
     for ours in largest.itertuples():
         theirs = paper[(paper["experiment"] == ours.experiment) & (paper["predictor"] == ours.predictor)]
         found = len(theirs) > 0
-        row = {"predictor": ours.predictor, "train_trials ours": ours.train_trials,
-               "train_trials paper": float(theirs["train_trials"].iloc[0]) if found else float("nan")}
+        row = {"predictor": ours.predictor, "pool_trials ours": ours.pool_trials, "train_trials ours": ours.train_trials,
+               "pool_trials paper": float(theirs["train_trials"].iloc[0]) if found else float("nan")}
         for column in ("E_av", "E_av_norm", "E_f", "E_f_norm"):
             row[f"{column} ours"] = getattr(ours, column)
             row[f"{column} paper"] = float(theirs[column].iloc[0]) if found else float("nan")

@@ -25,7 +25,8 @@ def field(name: str, type_: pa.DataType, unit: str, description: str) -> pa.Fiel
     Args:
         name: column name.
         type_: Arrow type of the column.
-        unit: unit of the values: "m", "rad", "s", "ms", "deg", "1" (dimensionless) or "" (keys, labels).
+        unit: unit of the values: "m", "rad", "s", "ms", "deg", "Hz", "mm·steps" (a depth summed over
+            steps), "1" (dimensionless) or "" (keys, labels).
         description: one line saying what the column holds.
 
     Returns:
@@ -163,18 +164,33 @@ _VIOLATIONS = [
     field("ground_violations", pa.int64(), "1", "predicted steps with the object below the table"),
 ]
 
+
+def _penetrations(over: str) -> list[pa.Field]:
+    """The penetration depths of a push's predicted steps, summed over them, `over` what."""
+    return [field("finger_penetration", pa.float64(), "mm·steps",
+                  f"depth of the finger tip inside the predicted object, summed over the push's steps{over}"),
+            field("ground_penetration", pa.float64(), "mm·steps",
+                  f"depth of the predicted object's lowest point below the table, summed over the push's steps{over}")]
+
+
+_TRAINING_SIZES = [
+    field("pool_trials", pa.int32(), "1", "trials of the training data set taken (the paper's 9/90/900)"),
+    field("train_trials", pa.int32(), "1",
+          "trials each model learned from: the pool less the largest test fold (k-fold CV), the pool (transfer)"),
+]
+
 PREDICTION_ERRORS = table(
     "prediction_errors",
     "One row per test trial of a predictor in a cross-validation fold of an experiment.",
     [
         field("experiment", pa.string(), "", "experiment name"),
-        field("train_trials", pa.int32(), "1",
-              "trials of the training data set (the paper's 9/90/900); k-fold CV trains on (k-1)/k of them"),
+        *_TRAINING_SIZES,
         field("predictor", pa.string(), "", "predictor name"),
         field("fold", pa.int32(), "", "cross-validation fold"),
         field("trial", pa.int32(), "", "test trial id"),
         *_ERROR_FIELDS,
         *_VIOLATIONS,
+        *_penetrations(""),
     ],
 )
 
@@ -183,13 +199,13 @@ PUSH_RESULTS = table(
     "One row per experiment, training-set size, predictor and fold: errors averaged over the fold's test trials.",
     [
         field("experiment", pa.string(), "", "experiment name"),
-        field("train_trials", pa.int32(), "1",
-              "trials of the training data set (the paper's 9/90/900); k-fold CV trains on (k-1)/k of them"),
+        *_TRAINING_SIZES,
         field("predictor", pa.string(), "", "predictor name"),
         field("fold", pa.int32(), "", "cross-validation fold"),
         field("n_test", pa.int32(), "1", "test trials in the fold"),
         *_ERROR_FIELDS,
         *_VIOLATIONS,
+        *_penetrations(", mean over the test pushes"),
     ],
 )
 
@@ -198,8 +214,7 @@ PUSH_SUMMARY = table(
     "The paper's Table I layout: one row per experiment, training-set size and predictor, over all folds.",
     [
         field("experiment", pa.string(), "", "experiment name"),
-        field("train_trials", pa.int32(), "1",
-              "trials of the training data set (the paper's 9/90/900); k-fold CV trains on (k-1)/k of them"),
+        *_TRAINING_SIZES,
         field("predictor", pa.string(), "", "predictor name"),
         field("folds", pa.int32(), "1", "cross-validation folds"),
         field("n_test", pa.int32(), "1", "test trials over all folds"),
@@ -207,6 +222,7 @@ PUSH_SUMMARY = table(
         field("E_av_std", pa.float64(), "m", "standard deviation over test trials of E_av"),
         field("E_av_norm_std", pa.float64(), "1", "standard deviation over test trials of E_av_norm"),
         *_VIOLATIONS,
+        *_penetrations(", mean over the test pushes"),
     ],
 )
 
@@ -585,7 +601,7 @@ ONE_STEP_CHANGES = table(
     "the true pose at its start, in the object's frame then (stages.push.one_step).",
     [
         field("experiment", pa.string(), "", "experiment name"),
-        field("train_trials", pa.int32(), "1", "trials of the training data set"),
+        *_TRAINING_SIZES,
         field("predictor", pa.string(), "", "predictor name"),
         field("fold", pa.int32(), "", "cross-validation fold"),
         field("trial", pa.int32(), "", "test trial id"),
@@ -605,7 +621,7 @@ ONE_STEP_NMSE = table(
     "pose change (Bauza and Rodriguez 2017's metric).",
     [
         field("experiment", pa.string(), "", "experiment name"),
-        field("train_trials", pa.int32(), "1", "trials of the training data set"),
+        *_TRAINING_SIZES,
         field("predictor", pa.string(), "", "predictor name"),
         field("nmse", pa.float64(), "1", "mean of the three components' NMSE (1: no better than the mean change)"),
         field("nmse_dx", pa.float64(), "1", "MSE of dx over the variance of the true dx"),

@@ -53,10 +53,10 @@ def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, pr
     # The largest (slowest) parts first, so that the workers finish together.
     parts = [(name, size) for size in sizes for name in predictors]
     predicted = [ctx.submit(f"predict[{tag}{name}@{size}]", predict_push,
-                            {**own(name), **design, "train_trials": size, "n_points": n_points, "seed": seed,
+                            {**own(name), **design, "pool_trials": size, "n_points": n_points, "seed": seed,
                              "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint},
                             inputs) for name, size in parts]
-    models = [ctx.submit(f"model[{tag}{name}]", fit_model, {**own(name), "train_trials": sizes[0]}, inputs)
+    models = [ctx.submit(f"model[{tag}{name}]", fit_model, {**own(name), "pool_trials": sizes[0]}, inputs)
               for name in predictors]
     outputs = ctx.wait(predicted, label="predict")
     fitted = {rel: path for output in ctx.wait(models, label="model") for rel, path in output.items()}

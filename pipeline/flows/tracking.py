@@ -89,7 +89,7 @@ def _forward_models(ctx: RunContext, config: TrackingSettings, objects: list[str
     tables = ctx.run("extract", extract_push, {"camera_trials": 0}, {"episodes": training})
     inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
     handles = [ctx.submit(f"model[{name}]", fit_model,
-                          {"experiment": f"track_{name}", "predictor": "multi_expert", "train_trials": None,
+                          {"experiment": f"track_{name}", "predictor": "multi_expert", "pool_trials": None,
                            "finger_radius": config.world.finger_radius, "train_dataset": f"train_{name}"},
                           inputs) for name in objects]
     outputs = ctx.wait(handles, label="model")

@@ -3,7 +3,9 @@
 Two designs, as in the paper's experiments: k-fold cross-validation over the trials of one data
 set (split by trial, never by step), or transfer, where predictors learn from one data set and
 are tested on every trial of another (a new push direction, a new shape). Each predictor
-predicts each test push from its observed start pose and the finger path alone. Errors (push paper
+predicts each test push from its observed start pose and the planned finger path alone, as
+before the push starts (the measured path stops where the object blocks it, so it would carry
+some of the outcome). Errors (push paper
 Eqs. 13–16) are measured on points sampled inside the test object's model against the ground
 truth; impenetrability violations are counted on the predicted poses.
 
@@ -44,7 +46,9 @@ from stages.push.violations import count_violations  # noqa: E402
 
 ERRORS = ["E_av", "E_av_norm", "E_f", "E_f_norm"]
 MIN_PUSHES = 3  # an error curve shows the mean of at least this many pushes
-VIOLATIONS = ["violations", "finger_violations", "ground_violations"]
+VIOLATIONS = ["violations", "finger_violations", "ground_violations"]  # steps, summed over pushes
+PENETRATIONS = ["finger_penetration", "ground_penetration"]  # mm·steps, averaged over pushes
+GROUP = ["experiment", "pool_trials", "train_trials", "predictor"]  # a row of the summaries
 COLORS = {"static": (0.6, 0.6, 0.6), "constant_velocity": (0.9, 0.5, 0.1), "physics": (0.2, 0.4, 1.0),
           "regression": (0.9, 0.2, 0.8), "single_expert": (1.0, 0.9, 0.1), "multi_expert": (0.1, 0.9, 0.2)}
 
@@ -73,7 +77,7 @@ def make_predictor(name: str, finger_radius: float, settings: dict | None = None
     return PREDICTORS[name](finger_radius, settings or {})
 
 
-def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
+def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, pool_trials: int | None,
                  n_points: int, seed: int, finger_radius: float, folds: int = 10,
                  train_dataset: str = DEFAULT_DATASET, test_dataset: str | None = None,
                  settings: dict | None = None, rerun_trials: int = 0, blueprint: dict | None = None,
@@ -89,7 +93,9 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
 
     Args:
         inputs: the `push_steps` and `trials` tables.
-        train_trials: the first N trials of the training data (the paper's 9/90/900); None for all.
+        pool_trials: the first N trials of the training data (the paper's 9/90/900); None for all.
+            Cross-validation learns from the pool less a fold, transfer from all of it; the
+            tables keep both counts (`pool_trials`, `train_trials`).
         train_dataset: the trials to learn from (their `dataset` column).
         test_dataset: the trials to test on, a transfer experiment; None for cross-validation
             with `folds` folds over the training trials (`folds` is ignored for transfer).
@@ -97,29 +103,30 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
         settings: constructor keyword arguments per predictor name.
     """
     train_all, test_all = _datasets(inputs, train_dataset, test_dataset)
-    train_all = train_all[:train_trials]
-    size = len(train_all)
+    train_all = train_all[:pool_trials]
+    pool = len(train_all)
+    splits = list(_splits(train_all, test_all, folds, seed))
+    learned = min(len(train) for _, train, _ in splits)  # folds may differ by one push: the smaller
+    keys = {"experiment": experiment, "pool_trials": pool, "train_trials": learned, "predictor": predictor}
     rows, curves, steps = [], [], []
-    name = f"{tag}{predictor}@{size}"
+    name = f"{tag}{predictor}@{pool}"
     recording = Recording(out_dir / "rerun" / f"evaluate-{tag}{predictor}.rrd", "dexter", f"evaluate-{experiment}",
                           blueprint=blueprint) if rerun_trials else nullcontext()
     with recording as rec:
-        for fold, train, test in _splits(train_all, test_all, folds, seed):
+        for fold, train, test in splits:
             model = make_predictor(predictor, finger_radius, settings).fit(train)
             for index, trial in enumerate(test):
-                predicted = model.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
+                predicted = model.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
                 truth = trial.T_world_object_true
                 cloud = trial.model.sample_points(n_points, np.random.default_rng(seed))
                 curves.append(metrics.point_errors(predicted, truth, cloud))
                 if rec is not None and fold == 0 and index < rerun_trials:
                     _log_prediction(rec, trial, predictor, predicted)
-                rows.append({"experiment": experiment, "train_trials": size, "predictor": predictor, "fold": fold,
-                             "trial": trial.trial, **metrics.trajectory_errors(predicted, truth, cloud),
-                             **count_violations(trial.model, predicted, trial.finger, finger_radius)})
+                rows.append({**keys, "fold": fold, "trial": trial.trial, **metrics.trajectory_errors(predicted, truth, cloud),
+                             **count_violations(trial.model, predicted, trial.planned_finger, finger_radius)})
                 if one_step:
                     true, guess = one_step_changes(model, trial)
-                    steps.append(pd.DataFrame({"experiment": experiment, "train_trials": size, "predictor": predictor,
-                                               "fold": fold, "trial": trial.trial, "step": np.arange(len(true)),
+                    steps.append(pd.DataFrame({**keys, "fold": fold, "trial": trial.trial, "step": np.arange(len(true)),
                                                **{f"true_{c}": true[:, k] for k, c in enumerate(COMPONENTS)},
                                                **{f"pred_{c}": guess[:, k] for k, c in enumerate(COMPONENTS)}}))
     errors = pd.DataFrame(rows)
@@ -133,14 +140,14 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
             "violations": int(errors["violations"].sum())}
 
 
-def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, train_trials: int | None,
+def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, pool_trials: int | None,
               finger_radius: float, train_dataset: str = DEFAULT_DATASET, settings: dict | None = None) -> dict:
-    """Stage `model[PREDICTOR]`: the predictor fitted on the first `train_trials` training trials
+    """Stage `model[PREDICTOR]`: the predictor fitted on the first `pool_trials` training trials
     (None: all; the flows pass their largest size), kept as
     `models/EXPERIMENT-PREDICTOR.joblib`. The fold models only measure; this is the one to use on
     new pushes (`joblib.load`)."""
     train, _ = _datasets(inputs, train_dataset, None)
-    model = make_predictor(predictor, finger_radius, settings).fit(train[:train_trials])
+    model = make_predictor(predictor, finger_radius, settings).fit(train[:pool_trials])
     with AtomicFile(out_dir / "models" / f"{experiment}-{predictor}.joblib") as out:
         joblib.dump(model, out.file)
     return {"train_trials": model.n_train_trials_}
@@ -168,15 +175,14 @@ def summarise_push(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
     if errors["train_trials"].nunique() > 1:
         plot_learning_curves(summary, out_dir / "figures" / "learning_curve.png", title=f"{experiment}: learning")
     return {"rows": len(errors),
-            **{f"E_av_norm[{r.predictor}@{r.train_trials}]": round(float(r.E_av_norm), 4)
+            **{f"E_av_norm[{r.predictor}@{r.pool_trials}]": round(float(r.E_av_norm), 4)
                for r in summary.itertuples()}}
 
 
 def one_step_table(changes: pd.DataFrame) -> pd.DataFrame:
     """Per experiment, training size and predictor: the one-step NMSE over every test step."""
-    return pd.DataFrame([{"experiment": experiment, "train_trials": size, "predictor": predictor, **nmse(group)}
-                         for (experiment, size, predictor), group in
-                         changes.groupby(["experiment", "train_trials", "predictor"], sort=False)])
+    return pd.DataFrame([{**dict(zip(GROUP, keys)), **nmse(group)}
+                         for keys, group in changes.groupby(GROUP, sort=False)])
 
 
 def training_count(trials_path: Path, dataset: str) -> int:
@@ -213,9 +219,9 @@ def _splits(train: list[PushTrial], test: list[PushTrial] | None, folds: int, se
 
 
 def fold_results(errors: pd.DataFrame) -> pd.DataFrame:
-    """Per experiment, training size, predictor and fold: mean errors and total violations."""
-    grouped = errors.groupby(["experiment", "train_trials", "predictor", "fold"], sort=False)
-    table = grouped[ERRORS].mean()
+    """Per experiment, training size, predictor and fold: mean errors and penetrations, total violations."""
+    grouped = errors.groupby([*GROUP, "fold"], sort=False)
+    table = grouped[ERRORS + PENETRATIONS].mean()
     table["n_test"] = grouped.size()
     table[VIOLATIONS] = grouped[VIOLATIONS].sum()
     return table.reset_index()
@@ -226,8 +232,8 @@ def summarise(errors: pd.DataFrame) -> pd.DataFrame:
 
     Folds may differ by a trial in size, so means are over trials, not over fold means.
     """
-    grouped = errors.groupby(["experiment", "train_trials", "predictor"], sort=False)
-    table = grouped[ERRORS].mean()
+    grouped = errors.groupby(GROUP, sort=False)
+    table = grouped[ERRORS + PENETRATIONS].mean()
     table["E_av_std"] = grouped["E_av"].std(ddof=0)
     table["E_av_norm_std"] = grouped["E_av_norm"].std(ddof=0)
     table["folds"] = grouped["fold"].nunique()

@@ -1,8 +1,9 @@
 """Impenetrability checks of predicted motion: the finger inside the object, the object in the table.
 
 The paper's Fig. 4 argument for local experts is that a global predictor lets the finger pass
-through the object; counting such steps measures it. Signed distances are exact for box and
-cylinder parts and use the convex hull for mesh parts.
+through the object; counting such steps measures it, and summing the depths over the steps
+tells a graze from a pass-through. Signed distances are exact for box and cylinder parts and use
+the convex hull for mesh parts.
 """
 
 from __future__ import annotations
@@ -30,17 +31,16 @@ def signed_distance(part: Part, points: np.ndarray) -> np.ndarray:
     return outside + np.minimum(excess.max(axis=-1), 0.0)
 
 
-def violation_kinds(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float,
-                    tolerance: float = TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
-    """Per step (T,), whether a predicted pose puts the finger inside the object, and whether it
-    puts the object into the table.
+def penetration_depths(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray,
+                       finger_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per step (T,), how deep (m, 0 when clear) a predicted pose puts the finger tip into the
+    object, and the object's lowest point into the table.
 
     Args:
         model: the object.
         T_world_object: (T, 4, 4) predicted object poses.
         finger: (T, 3) finger tip centres, world frame.
         finger_radius: tip radius, m.
-        tolerance: penetration depth that still counts as touching, m.
     """
     distance = np.full(len(finger), np.inf)
     for part in model.parts:
@@ -49,7 +49,15 @@ def violation_kinds(model: ObjectModel, T_world_object: np.ndarray, finger: np.n
         distance = np.minimum(distance, signed_distance(part, local))
     vertices, _ = model.mesh()
     lowest = se3.transform_points(T_world_object, vertices)[..., 2].min(axis=-1)
-    return distance < finger_radius - tolerance, lowest < -tolerance
+    return np.maximum(finger_radius - distance, 0.0), np.maximum(-lowest, 0.0)
+
+
+def violation_kinds(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float,
+                    tolerance: float = TOLERANCE) -> tuple[np.ndarray, np.ndarray]:
+    """Per step (T,), whether a predicted pose puts the finger inside the object, and whether it
+    puts the object into the table, deeper than `tolerance` (m: what still counts as touching)."""
+    finger_depth, ground_depth = penetration_depths(model, T_world_object, finger, finger_radius)
+    return finger_depth > tolerance, ground_depth > tolerance
 
 
 def violation_steps(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray, finger_radius: float,
@@ -60,10 +68,14 @@ def violation_steps(model: ObjectModel, T_world_object: np.ndarray, finger: np.n
 
 
 def count_violations(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray,
-                     finger_radius: float) -> dict[str, int]:
+                     finger_radius: float) -> dict[str, float]:
     """Predicted steps after the start that break impenetrability: `violations` in either way,
     `finger_violations` with the finger inside the object, `ground_violations` with the object
-    in the table (a step may count in both)."""
-    finger_inside, below_table = (kind[1:] for kind in violation_kinds(model, T_world_object, finger, finger_radius))
+    in the table (a step may count in both); and `finger_penetration`, `ground_penetration`, the
+    depths summed over those steps after the start (mm·steps, every depth counted, no tolerance)."""
+    finger_depth, ground_depth = (depth[1:] for depth in penetration_depths(model, T_world_object, finger,
+                                                                           finger_radius))
+    finger_inside, below_table = finger_depth > TOLERANCE, ground_depth > TOLERANCE
     return {"violations": int((finger_inside | below_table).sum()), "finger_violations": int(finger_inside.sum()),
-            "ground_violations": int(below_table.sum())}
+            "ground_violations": int(below_table.sum()), "finger_penetration": 1000.0 * float(finger_depth.sum()),
+            "ground_penetration": 1000.0 * float(ground_depth.sum())}

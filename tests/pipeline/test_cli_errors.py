@@ -83,7 +83,7 @@ def test_report_of_a_table_with_the_wrong_schema_names_file_and_field(tmp_path, 
     (run / "tables" / "push_results.parquet").rename(run / "tables" / "push_summary.parquet")
     status, err = run_cli(capsys, "report", str(run))
     assert status == 2
-    assert "push_summary.parquet" in err and "train_trials" in err
+    assert "push_summary.parquet" in err and "pool_trials" in err
 
 
 def test_console_script_exit_status(tmp_path):

@@ -38,7 +38,7 @@ EXP2 = ["trials=[4]", "folds=2", "batch_size=2", predictors_flag("regression", "
 
 
 def summary(run):
-    return pd.read_parquet(run / "tables" / "push_summary.parquet").set_index(["train_trials", "predictor"])
+    return pd.read_parquet(run / "tables" / "push_summary.parquet").set_index(["pool_trials", "predictor"])
 
 
 def trials_tested(run):
@@ -55,7 +55,8 @@ def exp1(tmp_path_factory):
 
 def test_exp1_learning_curve_over_both_sizes_and_physics_beats_standing_still(exp1):
     table = summary(exp1)
-    assert sorted(table.index.get_level_values("train_trials").unique()) == [2, 4]
+    assert sorted(table.index.get_level_values("pool_trials").unique()) == [2, 4]
+    assert table.loc[(4, "physics"), "train_trials"] == 2  # two folds of four
     assert table.loc[(4, "physics"), "n_test"] == 4 and table.loc[(4, "physics"), "folds"] == 2
     assert table.loc[(4, "physics"), "E_av_norm"] < 0.5 * table.loc[(4, "static"), "E_av_norm"]
     assert (exp1 / "figures" / "learning_curve.png").is_file() and (exp1 / "figures" / "errors.png").is_file()

@@ -7,7 +7,7 @@ from schemas import tables
 from schemas.errors import InputError
 from schemas.tables import TABLES, field, pose_columns, pose_fields, table, table_schema
 
-UNITS = {"m", "rad", "s", "ms", "deg", "Hz", "1", ""}
+UNITS = {"m", "rad", "s", "ms", "deg", "Hz", "mm·steps", "1", ""}
 
 
 @pytest.mark.parametrize("name", sorted(TABLES))
@@ -54,8 +54,8 @@ def test_error_tables_units():
     ]
     results = table_schema("push_results")
     assert results.field("n_test").type == pa.int32()
-    assert {"experiment", "train_trials", "predictor", "fold", "E_av", "E_av_norm", "E_f", "E_f_norm",
-            "violations"} <= set(results.names)
+    assert {"experiment", "pool_trials", "train_trials", "predictor", "fold", "E_av", "E_av_norm", "E_f", "E_f_norm",
+            "violations", "finger_penetration", "ground_penetration"} <= set(results.names)
     summary = table_schema("push_summary")
     assert summary.field("E_av_std").metadata[b"unit"] == b"m"
     assert summary.field("E_av_norm_std").metadata[b"unit"] == b"1"

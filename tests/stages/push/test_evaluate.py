@@ -3,11 +3,14 @@
 from dataclasses import asdict
 
 import joblib
+import numpy as np
 import pandas as pd
 import pytest
 
 from schemas.errors import InputError
 from stages.common.parquet_io import read_table
+from stages.push import evaluate as evaluate_stage
+from stages.push.baselines import StaticPredictor
 from stages.push.evaluate import fit_model, predict_push, summarise_push
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
@@ -34,7 +37,7 @@ def evaluate(out, tables, predictors=("static", "constant_velocity"), train_size
     largest = max(train_sizes)
     for size in train_sizes:
         for name in predictors:
-            predict_push(out, inputs, predictor=name, train_trials=size, rerun_trials=int(size == largest), **params)
+            predict_push(out, inputs, predictor=name, pool_trials=size, rerun_trials=int(size == largest), **params)
     errors = sorted((out / "parts").glob("errors-*.parquet"))
     curves = sorted((out / "parts").glob(f"curves-*@{largest}.npy"))
     return summarise_push(out, {"errors": errors, "curves": curves}, experiment="small")
@@ -43,10 +46,11 @@ def evaluate(out, tables, predictors=("static", "constant_velocity"), train_size
 def test_cross_validation_over_training_sizes(tmp_path, tables):
     evaluate(tmp_path, tables)
     results = read_table(tmp_path / "tables" / "push_results.parquet", "push_results")
-    assert sorted(set(results["train_trials"])) == [2, 4]
-    assert results.groupby(["train_trials", "predictor"]).size().tolist() == [2, 2, 2, 2]  # folds
+    assert sorted(set(results["pool_trials"])) == [2, 4]
+    assert sorted(set(results["train_trials"])) == [1, 2]  # two folds: each model learns from half the pool
+    assert results.groupby(["pool_trials", "predictor"]).size().tolist() == [2, 2, 2, 2]  # folds
     summary = read_table(tmp_path / "tables" / "push_summary.parquet", "push_summary")
-    assert summary.set_index(["train_trials", "predictor"]).loc[(4, "static"), "n_test"] == 4
+    assert summary.set_index(["pool_trials", "predictor"]).loc[(4, "static"), "n_test"] == 4
     assert (tmp_path / "figures" / "learning_curve.png").is_file()
     assert {path.name for path in (tmp_path / "rerun").iterdir()} == {"evaluate-static.rrd",
                                                                       "evaluate-constant_velocity.rrd"}
@@ -54,7 +58,7 @@ def test_cross_validation_over_training_sizes(tmp_path, tables):
 
 def test_model_stage_keeps_the_predictor_fitted_on_every_training_trial(tmp_path, tables):
     inputs = {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]}
-    fit_model(tmp_path, inputs, experiment="small", predictor="constant_velocity", train_trials=None,
+    fit_model(tmp_path, inputs, experiment="small", predictor="constant_velocity", pool_trials=None,
               finger_radius=0.01, train_dataset="train")
     model = joblib.load(tmp_path / "models" / "small-constant_velocity.joblib")
     assert model.n_train_trials_ == 4
@@ -63,7 +67,28 @@ def test_model_stage_keeps_the_predictor_fitted_on_every_training_trial(tmp_path
 def test_transfer_tests_on_the_other_data_set_and_its_object(tmp_path, tables):
     evaluate(tmp_path, tables, test_dataset="test", train_sizes=(4,))
     errors = read_table(tmp_path / "tables" / "prediction_errors.parquet", "prediction_errors")
-    assert set(errors["trial"]) == {100} and set(errors["train_trials"]) == {4}
+    assert set(errors["trial"]) == {100} and set(errors["train_trials"]) == set(errors["pool_trials"]) == {4}
+
+
+def test_predictors_see_the_planned_finger_path_not_the_measured_one(tmp_path, tables, monkeypatch):
+    seen = []
+
+    class Spy(StaticPredictor):
+        def predict_trajectory(self, model, T_world_object_0, finger):
+            seen.append(np.array(finger))
+            return super().predict_trajectory(model, T_world_object_0, finger)
+
+    monkeypatch.setitem(evaluate_stage.PREDICTORS, "spy", lambda radius, settings: Spy())
+    evaluate(tmp_path, tables, predictors=("spy",), train_sizes=(4,), one_step=True)
+    steps, trials = pd.read_parquet(tables / "push_steps.parquet"), pd.read_parquet(tables / "trials.parquet")
+    pushes = load_trials(steps, trials[trials["dataset"] == "train"])
+    planned = [trial.planned_finger for trial in pushes]
+    assert not any(np.allclose(trial.finger, path) for trial, path in zip(pushes, planned))  # the arm lags the plan
+    open_loop = [path for path in seen if len(path) > 2]
+    assert len(open_loop) == 4 and all(any(np.array_equal(path, p) for p in planned) for path in open_loop)
+    one_step = [path for path in seen if len(path) == 2]
+    assert one_step and all(any(np.array_equal(path, p[k:k + 2]) for p in planned for k in range(len(p) - 1))
+                            for path in one_step[:20])
 
 
 def test_unknown_data_set_is_named(tmp_path, tables):
