@@ -631,6 +631,39 @@ ONE_STEP_NMSE = table(
     ],
 )
 
+HORIZON_ERRORS = table(
+    "horizon_errors",
+    "One row per test push and horizon h of a predictor: its h-step predictions restarted from the true pose "
+    "at regular steps (stages.push.horizons), summed.",
+    [
+        field("experiment", pa.string(), "", "experiment name"),
+        *_TRAINING_SIZES,
+        field("predictor", pa.string(), "", "predictor name"),
+        field("fold", pa.int32(), "", "cross-validation fold"),
+        field("trial", pa.int32(), "", "test trial id"),
+        field("horizon", pa.int32(), "1", "steps predicted from each restart"),
+        field("E_sum", pa.float64(), "m", "point error h steps after each restart (Eq. 13), summed over restarts"),
+        field("R_sum", pa.float64(), "m", "the true displacement over those h steps (standing still's error), summed"),
+        field("starts", pa.int32(), "1", "restarts of the push that reach h steps"),
+    ],
+)
+
+PUSH_HORIZONS = table(
+    "push_horizons",
+    "Per experiment, training size, predictor and horizon h: the error of h-step predictions restarted from "
+    "the true pose, which tells a poor one-step model from open-loop drift.",
+    [
+        field("experiment", pa.string(), "", "experiment name"),
+        *_TRAINING_SIZES,
+        field("predictor", pa.string(), "", "predictor name"),
+        field("horizon", pa.int32(), "1", "steps predicted from each restart"),
+        field("E", pa.float64(), "m", "mean point error h steps after a restart"),
+        field("E_norm", pa.float64(), "1", "summed error over the summed true displacement (1: no better than static)"),
+        field("starts", pa.int32(), "1", "restarts measured"),
+        field("pushes", pa.int32(), "1", "test pushes measured"),
+    ],
+)
+
 _VISIT_KEYS = [
     field("object", pa.string(), "", "the object pushed (the truth, which the learner is not told)"),
     field("trial", pa.int32(), "", "trial id"),

@@ -26,17 +26,19 @@ class Predictions:
     errors: list[Path]
     curves: list[Path]
     one_step: list[Path]
+    horizons: list[Path]
 
 
 def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, predictors: list[str],
                 train_sizes: list[int] | None, folds: int, n_points: int, seed: int, finger_radius: float,
                 train_dataset: str, test_dataset: str | None = None, settings: dict | None = None,
                 rerun_trials: int = 3, blueprint: dict | None = None, tag: str = "",
-                one_step: bool = False) -> Predictions:
+                one_step: bool = False, horizon_trials: int = 3) -> Predictions:
     """predict[TAG PREDICTOR@N] for every predictor and training-set size and model[TAG PREDICTOR] for
     every predictor. `train_sizes` None means every training trial; the Rerun recording shows the
     largest size. A `tag` keeps the stages and parts of two experiments of one flow apart; with
-    `one_step`, the predict stages also measure the one-step planar change."""
+    `one_step`, the predict stages also measure the one-step planar change; the first
+    `horizon_trials` test pushes of each fold also give their h-step errors (`stages.push.horizons`)."""
     inputs = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
     available = training_count(tables["tables/trials.parquet"], train_dataset)
     sizes = sorted({min(size, available) for size in (train_sizes or [available])}, reverse=True)
@@ -54,6 +56,7 @@ def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, pr
     parts = [(name, size) for size in sizes for name in predictors]
     predicted = [ctx.submit(f"predict[{tag}{name}@{size}]", predict_push,
                             {**own(name), **design, "pool_trials": size, "n_points": n_points, "seed": seed,
+                             "horizon_trials": horizon_trials,
                              "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint},
                             inputs) for name, size in parts]
     models = [ctx.submit(f"model[{tag}{name}]", fit_model, {**own(name), "pool_trials": sizes[0]}, inputs)
@@ -65,12 +68,14 @@ def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, pr
         errors=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/errors-")],
         curves=[path for (name, size), output in zip(parts, outputs) if size == sizes[0]
                 for rel, path in output.items() if rel.startswith("parts/curves-")],
-        one_step=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/onestep-")])
+        one_step=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/onestep-")],
+        horizons=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/horizons-")])
 
 
 def gather_predictions(ctx: RunContext, experiments: list[Predictions], title: str) -> dict[str, Path]:
     """The `evaluate` stage over the parts of one or more experiments; returns its outputs."""
     inputs = {"errors": [p for parts in experiments for p in parts.errors],
               "curves": [p for parts in experiments for p in parts.curves]}
+    inputs["horizons"] = [p for parts in experiments for p in parts.horizons]
     one_step = [p for parts in experiments for p in parts.one_step]
     return ctx.run("evaluate", summarise_push, {"experiment": title}, inputs | ({"one_step": one_step} if one_step else {}))

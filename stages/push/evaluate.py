@@ -36,6 +36,7 @@ from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.experts import ExpertPredictor  # noqa: E402
 from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor  # noqa: E402
+from stages.push.horizons import horizon_errors, horizon_table  # noqa: E402
 from stages.push.one_step import COMPONENTS, nmse, one_step_changes  # noqa: E402
 from stages.push.physics import PhysicsPredictor  # noqa: E402
 from stages.push.predictor import PushPredictor  # noqa: E402
@@ -81,15 +82,16 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
                  n_points: int, seed: int, finger_radius: float, folds: int = 10,
                  train_dataset: str = DEFAULT_DATASET, test_dataset: str | None = None,
                  settings: dict | None = None, rerun_trials: int = 0, blueprint: dict | None = None,
-                 tag: str = "", one_step: bool = False) -> dict:
+                 tag: str = "", one_step: bool = False, horizon_trials: int = 0) -> dict:
     """Stage `predict[PREDICTOR@N]`: one predictor at one training-set size, over every fold.
 
     Writes `parts/errors-PREDICTOR@N.parquet` (a `prediction_errors` row per test push),
     `parts/curves-PREDICTOR@N.npy` (E_t per test push and step), if `rerun_trials`,
     `rerun/evaluate-PREDICTOR.rrd` (the first test pushes of fold 0), and if `one_step`,
     `parts/onestep-PREDICTOR@N.parquet` (every test step's one-step planar change, true and
-    predicted: `stages.push.one_step`). A `tag` prefixes these names, so that a flow with two
-    experiments keeps both.
+    predicted: `stages.push.one_step`), and if `horizon_trials`, `parts/horizons-PREDICTOR@N.parquet`
+    (the h-step errors of that many test pushes per fold: `stages.push.horizons`). A `tag`
+    prefixes these names, so that a flow with two experiments keeps both.
 
     Args:
         inputs: the `push_steps` and `trials` tables.
@@ -108,7 +110,7 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
     splits = list(_splits(train_all, test_all, folds, seed))
     learned = min(len(train) for _, train, _ in splits)  # folds may differ by one push: the smaller
     keys = {"experiment": experiment, "pool_trials": pool, "train_trials": learned, "predictor": predictor}
-    rows, curves, steps = [], [], []
+    rows, curves, steps, horizons = [], [], [], []
     name = f"{tag}{predictor}@{pool}"
     recording = Recording(out_dir / "rerun" / f"evaluate-{tag}{predictor}.rrd", "dexter", f"evaluate-{experiment}",
                           blueprint=blueprint) if rerun_trials else nullcontext()
@@ -124,6 +126,9 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
                     _log_prediction(rec, trial, predictor, predicted)
                 rows.append({**keys, "fold": fold, "trial": trial.trial, **metrics.trajectory_errors(predicted, truth, cloud),
                              **count_violations(trial.model, predicted, trial.planned_finger, finger_radius)})
+                if index < horizon_trials:
+                    horizons += [{**keys, "fold": fold, "trial": trial.trial, **row}
+                                 for row in horizon_errors(model, trial, cloud)]
                 if one_step:
                     true, guess = one_step_changes(model, trial)
                     steps.append(pd.DataFrame({**keys, "fold": fold, "trial": trial.trial, "step": np.arange(len(true)),
@@ -134,6 +139,8 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
     if one_step:
         write_table(pd.concat(steps, ignore_index=True), out_dir / "parts" / f"onestep-{name}.parquet",
                     "one_step_changes")
+    if horizon_trials:
+        write_table(pd.DataFrame(horizons), out_dir / "parts" / f"horizons-{name}.parquet", "horizon_errors")
     with AtomicFile(out_dir / "parts" / f"curves-{name}.npy") as out:
         np.save(out.file, _padded(curves))
     return {"test_pushes": len(errors), "E_av_norm": round(float(errors["E_av_norm"].mean()), 4),
@@ -145,12 +152,12 @@ def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, p
     """Stage `model[PREDICTOR]`: the predictor fitted on the first `pool_trials` training trials
     (None: all; the flows pass their largest size), kept as
     `models/EXPERIMENT-PREDICTOR.joblib`. The fold models only measure; this is the one to use on
-    new pushes (`joblib.load`)."""
+    new pushes (`joblib.load`). Its summary holds what the fit chose (`chosen_settings`)."""
     train, _ = _datasets(inputs, train_dataset, None)
     model = make_predictor(predictor, finger_radius, settings).fit(train[:pool_trials])
     with AtomicFile(out_dir / "models" / f"{experiment}-{predictor}.joblib") as out:
         joblib.dump(model, out.file)
-    return {"train_trials": model.n_train_trials_}
+    return {"train_trials": model.n_train_trials_, **model.chosen_settings()}
 
 
 def summarise_push(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
@@ -160,10 +167,17 @@ def summarise_push(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
     Args:
         inputs: `errors`, every `parts/errors-*.parquet`; `curves`, the `parts/curves-*.npy` of the
             largest training-set size, one per predictor, for `figures/errors.png`; and, if any,
-            `one_step`, the `parts/onestep-*.parquet`, gathered into `one_step_nmse`.
+            `one_step`, the `parts/onestep-*.parquet`, gathered into `one_step_nmse`; and
+            `horizons`, the `parts/horizons-*.parquet`, gathered into `push_horizons` and
+            `figures/horizons.png`.
     """
     errors = pd.concat([read_table(path, "prediction_errors") for path in inputs["errors"]], ignore_index=True)
     summary = summarise(errors)
+    if inputs.get("horizons"):
+        parts = pd.concat([read_table(path, "horizon_errors") for path in inputs["horizons"]], ignore_index=True)
+        horizons = horizon_table(parts, GROUP)
+        write_table(horizons, out_dir / "tables" / "push_horizons.parquet", "push_horizons")
+        plot_horizons(horizons, out_dir / "figures" / "horizons.png", title=f"{experiment}: h-step prediction")
     if inputs.get("one_step"):
         changes = pd.concat([read_table(path, "one_step_changes") for path in inputs["one_step"]], ignore_index=True)
         write_table(one_step_table(changes), out_dir / "tables" / "one_step_nmse.parquet", "one_step_nmse")
@@ -285,6 +299,24 @@ def plot_error_curves(curves: dict[str, np.ndarray], path: Path, title: str) -> 
         axis.set_xlabel("time into push [s]")
         axis.set_ylabel("mean point error $E_t$ [mm]")
         _finish(figure, axis, f"{title} ({tag})" if tag else title, path if axis is axes[0][-1] else None)
+
+
+def plot_horizons(horizons: pd.DataFrame, path: Path, title: str) -> None:
+    """E_norm of h-step predictions restarted from the true pose against h, per predictor (and
+    pool size, where there are several): a line above 1 at h = 1 is a poor one-step model, one that
+    rises with h drifts open loop."""
+    figure, axis = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    several = horizons["pool_trials"].nunique() > 1
+    for (experiment, pool, name), rows in horizons.groupby(["experiment", "pool_trials", "predictor"], sort=False):
+        label = f"{name}@{pool}" if several else name
+        if horizons["experiment"].nunique() > 1:
+            label = f"{experiment}: {label}"
+        axis.plot(rows["horizon"], rows["E_norm"], marker="o", label=label, color=COLORS.get(name))
+    axis.axhline(1.0, color="0.5", linewidth=0.8, linestyle="--")
+    axis.set_xscale("log")
+    axis.set_xlabel("horizon h [steps]")
+    axis.set_ylabel("$E^{norm}$ of the h-step prediction")
+    _finish(figure, axis, title, path)
 
 
 def plot_learning_curves(summary: pd.DataFrame, path: Path, title: str) -> None:

@@ -143,11 +143,12 @@ class ExpertPredictor(PushPredictor):
                 n_neighbours=self.n_neighbours, prior_distance=self.prior_distance).fit(X, Y)
         return super().fit(trials)
 
-    def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray) -> np.ndarray:
+    def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray,
+                           yaw: float | None = None) -> np.ndarray:
         """As the base class, with the optimiser's random stream restarted for each push, so a
         prediction does not depend on which pushes were predicted before it."""
         self._rng = np.random.default_rng(self.random_state)
-        return super().predict_trajectory(model, T_world_object_0, finger)
+        return super().predict_trajectory(model, T_world_object_0, finger, yaw)
 
     def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
         step = self._step(model, T_world_object, finger, finger_next, yaw)

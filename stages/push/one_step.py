@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from stages.common import se3
+from stages.push.frames import push_yaw
 from stages.push.predictor import PushPredictor
 from stages.push.trials import PushTrial
 
@@ -30,8 +31,9 @@ def planar_change(T_from: np.ndarray, T_to: np.ndarray) -> np.ndarray:
 
 def one_step_changes(predictor: PushPredictor, trial: PushTrial) -> tuple[np.ndarray, np.ndarray]:
     """(true, predicted), each (T-1, 3): every step's planar change, from the true pose at its start."""
-    truth = trial.T_world_object_true
-    predicted = np.stack([predictor.predict_trajectory(trial.model, truth[k], trial.planned_finger[k:k + 2])[-1]
+    truth, finger = trial.T_world_object_true, trial.planned_finger
+    yaw = push_yaw(finger)
+    predicted = np.stack([predictor.predict_trajectory(trial.model, truth[k], finger[k:k + 2], yaw)[-1]
                           for k in range(len(truth) - 1)])
     return planar_change(truth[:-1], truth[1:]), planar_change(truth[:-1], predicted)
 

@@ -79,6 +79,11 @@ class PhysicsPredictor(PushPredictor):
         self.tuning_scores_ = [dict(zip(TUNED, point), E_av=value) for point, value in scores.items()]
         return super().fit(trials)
 
+    def chosen_settings(self) -> dict[str, float]:
+        """The estimated friction coefficients, mass scale and centre-of-mass shift (m)."""
+        return {"ground_friction": self.ground_friction_, "finger_friction": self.finger_friction_,
+                "mass_scale": self.mass_scale_, "com_x": self.com_offset_[0], "com_y": self.com_offset_[1]}
+
     def _params(self, ground: float, finger: float, mass: float, com_x: float, com_y: float) -> WorldParams:
         """A nominal world: every field set here, so that no default of the world's own leaks in."""
         return WorldParams(ground_friction=ground, ground_friction_variation=0.0, finger_friction=finger,
@@ -86,8 +91,9 @@ class PhysicsPredictor(PushPredictor):
                            com_offset=(com_x, com_y, 0.0), finger_radius=self.finger_radius,
                            finger_max_force=200.0, solver_iterations=150)
 
-    def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray) -> np.ndarray:
-        """(T, 4, 4): the nominal world's replay of the push."""
+    def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray,
+                           yaw: float | None = None) -> np.ndarray:
+        """(T, 4, 4): the nominal world's replay of the push (which needs no push direction)."""
         params = self._params(self.ground_friction_, self.finger_friction_, self.mass_scale_, *self.com_offset_[:2])
         return self._replay(model, params, T_world_object_0, finger)
 

@@ -24,6 +24,11 @@ class PushPredictor(BaseEstimator):
         self.n_train_trials_ = len(trials)
         return self
 
+    def chosen_settings(self) -> dict[str, float]:
+        """What `fit` chose from the training pushes (estimated parameters, selected settings), by
+        name, for reports; the base chooses nothing."""
+        return {}
+
     def predict_step(self, model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray,
                      finger_next: np.ndarray, yaw: float) -> np.ndarray:
         """The object's pose after one step (4x4), from its pose and the finger's motion.
@@ -36,9 +41,15 @@ class PushPredictor(BaseEstimator):
         """
         raise NotImplementedError
 
-    def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray) -> np.ndarray:
-        """(T, 4, 4) predicted poses for a finger path (T, 3), starting at the observed start pose."""
-        yaw = push_yaw(finger)
+    def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray,
+                           yaw: float | None = None) -> np.ndarray:
+        """(T, 4, 4) predicted poses for a finger path (T, 3), starting at the observed start pose.
+
+        Args:
+            yaw: the push's direction (rad); None: that of `finger`. A piece of a push (a few steps
+                of it, maybe where the finger rests) passes its whole path's.
+        """
+        yaw = push_yaw(finger) if yaw is None else yaw
         poses = [np.asarray(T_world_object_0, dtype=float)]
         for t in range(len(finger) - 1):
             poses.append(self.predict_step(model, poses[-1], finger[t], finger[t + 1], yaw))
