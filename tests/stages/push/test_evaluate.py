@@ -74,21 +74,21 @@ def test_predictors_see_the_planned_finger_path_not_the_measured_one(tmp_path, t
     seen = []
 
     class Spy(StaticPredictor):
-        def predict_trajectory(self, model, T_world_object_0, finger):
+        def predict_trajectory(self, model, T_world_object_0, finger, yaw=None):
             seen.append(np.array(finger))
-            return super().predict_trajectory(model, T_world_object_0, finger)
+            return super().predict_trajectory(model, T_world_object_0, finger, yaw)
 
     monkeypatch.setitem(evaluate_stage.PREDICTORS, "spy", lambda radius, settings: Spy())
-    evaluate(tmp_path, tables, predictors=("spy",), train_sizes=(4,), one_step=True)
+    evaluate(tmp_path, tables, predictors=("spy",), train_sizes=(4,), one_step=True, horizon_trials=1)
     steps, trials = pd.read_parquet(tables / "push_steps.parquet"), pd.read_parquet(tables / "trials.parquet")
     pushes = load_trials(steps, trials[trials["dataset"] == "train"])
     planned = [trial.planned_finger for trial in pushes]
     assert not any(np.allclose(trial.finger, path) for trial, path in zip(pushes, planned))  # the arm lags the plan
-    open_loop = [path for path in seen if len(path) > 2]
-    assert len(open_loop) == 4 and all(any(np.array_equal(path, p) for p in planned) for path in open_loop)
-    one_step = [path for path in seen if len(path) == 2]
-    assert one_step and all(any(np.array_equal(path, p[k:k + 2]) for p in planned for k in range(len(p) - 1))
-                            for path in one_step[:20])
+    whole = [path for path in seen if len(path) == len(planned[0])]
+    assert len(whole) == 4 + 2 and all(any(np.array_equal(path, p) for p in planned) for path in whole)  # and h=150
+    pieces = [path for path in seen if len(path) < len(planned[0])]  # one-step and h-step restarts
+    assert pieces and all(any(np.array_equal(path, p[k:k + len(path)]) for p in planned for k in range(len(p)))
+                          for path in pieces[:40])
 
 
 def test_unknown_data_set_is_named(tmp_path, tables):
