@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stages.common import metrics
 from stages.common.parquet_io import read_table
 from stages.grasp.extract import extract_grasps
 from stages.grasp.simulate import simulate_grasps
@@ -69,26 +70,38 @@ def _timed_pair(pool: ProcessPoolExecutor, trials: list[int], object: str, camer
     return time.perf_counter() - started
 
 
-def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: str = "polyflap") -> list[dict]:
-    """Seconds per open-loop 150-step trajectory of the expert predictors (budget: ≤ 1 s at 900 trials).
+DE_BUDGETS = ((2, 5), (4, 5), (4, 10), (8, 10), (8, 20), (16, 20))  # (population per dimension, generations)
+
+
+def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: str = "polyflap",
+                   test_pushes: int = 5) -> list[dict]:
+    """Seconds per open-loop 150-step trajectory of the expert predictors (budget: ≤ 1 s at 900
+    trials), and the product of experts' accuracy against differential evolution's budget.
 
     Learns from the tables of `from_dir` (any push run), or from `poe_trials` pushes simulated now
-    on two workers; three held-out pushes are predicted and timed.
+    on two workers; `test_pushes` held-out pushes are predicted along their planned paths, timed
+    and scored (E_av^norm against the truth), at the default budget and at each of `DE_BUDGETS`
+    (the population is `popsize` × 6 members): the knee of that curve is the budget to choose.
     """
     trials = _training_pushes(from_dir, poe_trials, object)
-    train, test = trials[:-3], trials[-3:]
+    train, test = trials[:-test_pushes], trials[-test_pushes:]
     rows = []
     for name, experts in (("single_expert", ("global",)), ("multi_expert", ("global", "local", "shape"))):
         started = time.perf_counter()
         predictor = ExpertPredictor(experts=experts).fit(train)
         fitted = time.perf_counter() - started
-        started = time.perf_counter()
-        for trial in test:
-            predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
-        per_push = (time.perf_counter() - started) / len(test)
-        steps = len(test[0].finger) - 1
-        rows.append({"predictor": name, "training trials": len(train), "fit s": fitted, "s per push": per_push,
-                     "steps": steps, "ms per step": 1000.0 * per_push / steps, "x budget (1 s)": per_push / 1.0})
+        budgets = [(predictor.popsize, predictor.maxiter)] + [b for b in DE_BUDGETS if name == "multi_expert"]
+        for popsize, maxiter in budgets:
+            predictor.set_params(popsize=popsize, maxiter=maxiter)
+            started = time.perf_counter()
+            predicted = [predictor.predict_trajectory(t.model, t.T_world_object[0], t.planned_finger) for t in test]
+            per_push = (time.perf_counter() - started) / len(test)
+            score = np.mean([metrics.trajectory_errors(p, t.T_world_object_true, t.model.sample_points(
+                100, np.random.default_rng(0)))["E_av_norm"] for p, t in zip(predicted, test)])
+            steps = len(test[0].finger) - 1
+            rows.append({"predictor": name, "popsize": popsize, "maxiter": maxiter, "training trials": len(train),
+                         "fit s": fitted, "E_av_norm": score, "s per push": per_push,
+                         "ms per step": 1000.0 * per_push / steps, "x budget (1 s)": per_push / 1.0})
     return rows
 
 

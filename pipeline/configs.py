@@ -705,7 +705,7 @@ class PushRealConfig(ImportMitPushConfig):
 
     train_shapes: tuple[str, ...] = ("rect1", "ellip1", "ellip3")
     test_shapes: tuple[str, ...] = ("butter",)
-    predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "physics", "static",
+    predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "gp", "physics", "static",
                                    "constant_velocity")
     folds: int = 10
     n_points: int = 200

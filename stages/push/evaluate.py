@@ -35,6 +35,7 @@ from stages.common.figures import save_figure  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.experts import ExpertPredictor  # noqa: E402
+from stages.push.gaussian_process import GaussianProcessPredictor  # noqa: E402
 from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor  # noqa: E402
 from stages.push.horizons import horizon_errors, horizon_table  # noqa: E402
 from stages.push.one_step import COMPONENTS, nmse, one_step_changes  # noqa: E402
@@ -51,7 +52,7 @@ VIOLATIONS = ["violations", "finger_violations", "ground_violations"]  # steps, 
 PENETRATIONS = ["finger_penetration", "ground_penetration"]  # mm·steps, averaged over pushes
 GROUP = ["experiment", "pool_trials", "train_trials", "predictor"]  # a row of the summaries
 COLORS = {"static": (0.6, 0.6, 0.6), "constant_velocity": (0.9, 0.5, 0.1), "physics": (0.2, 0.4, 1.0),
-          "regression": (0.9, 0.2, 0.8), "single_expert": (1.0, 0.9, 0.1), "multi_expert": (0.1, 0.9, 0.2)}
+          "regression": (0.9, 0.2, 0.8), "gp": (0.5, 0.2, 0.9), "single_expert": (1.0, 0.9, 0.1), "multi_expert": (0.1, 0.9, 0.2)}
 
 PREDICTORS: dict[str, Callable[[float, dict], PushPredictor]] = {
     "static": lambda finger_radius, settings: StaticPredictor(),
@@ -60,6 +61,8 @@ PREDICTORS: dict[str, Callable[[float, dict], PushPredictor]] = {
                                                                 **settings.get("physics", {})),
     "regression": lambda finger_radius, settings: RegressionPredictor(
         finger_radius=finger_radius, **settings.get("regression", {})),
+    "gp": lambda finger_radius, settings: GaussianProcessPredictor(finger_radius=finger_radius,
+                                                                   **settings.get("gp", {})),
     "single_expert": lambda finger_radius, settings: ExpertPredictor(
         experts=("global",), finger_radius=finger_radius, **settings.get("single_expert", {})),
     "multi_expert": lambda finger_radius, settings: ExpertPredictor(

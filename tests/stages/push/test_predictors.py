@@ -13,6 +13,8 @@ from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
 from stages.push import physics
 from stages.push.physics import PhysicsPredictor
+from stages.push.frames import contact_frames
+from stages.push.gaussian_process import GaussianProcessPredictor
 from stages.push.regression import RegressionPredictor
 from stages.push.simulate import simulate_batch
 from stages.push.trials import load_trials
@@ -129,13 +131,42 @@ def test_expert_predictions_repeat_exactly(boxes):
 
 
 def test_regression_learns_the_pushes_it_was_given(boxes):
-    predictor = RegressionPredictor(lwpr={"n_epochs": 2}).fit(boxes[:8])
+    predictor = RegressionPredictor(lwpr={"n_epochs": 2}, grid=None).fit(boxes[:8])
     learned, static = [], []
     for trial in boxes[:3]:
         predicted = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
         learned.append(error(trial, predicted)["E_av"])
         static.append(error(trial, np.repeat(trial.T_world_object[:1], len(predicted), axis=0))["E_av"])
     assert np.mean(learned) < 0.8 * np.mean(static)
+
+
+@pytest.fixture(scope="module")
+def regression(boxes):
+    return RegressionPredictor(lwpr={"n_epochs": 2}, grid={"init_D": (0.01, 0.1)}, tuning_samples=1500).fit(boxes[:12])
+
+
+def test_regression_chooses_its_settings_on_the_training_pushes_and_beats_standing_still(regression, boxes):
+    scores = {row["init_D"]: row["error"] for row in regression.tuning_scores_}
+    assert set(scores) == {0.01, 0.1} and regression.settings_["init_D"] == min(scores, key=scores.get)
+    assert regression.chosen_settings() == {"init_D": regression.settings_["init_D"]}
+    learned, static = [], []
+    for trial in boxes[12:]:
+        predicted = regression.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
+        learned.append(error(trial, predicted)["E_av"])
+        static.append(error(trial, np.repeat(trial.T_world_object[:1], len(predicted), axis=0))["E_av"])
+    assert np.mean(learned) < np.mean(static)
+
+
+@pytest.mark.parametrize("name", ["regression", "gp"])
+def test_one_step_regressions_leave_the_object_still_until_the_finger_arrives(name, regression, boxes):
+    predictor = regression if name == "regression" else GaussianProcessPredictor(max_samples=150).fit(boxes[:12])
+    trial = boxes[13]
+    predicted = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
+    _, gap = contact_frames(trial.model, np.repeat(trial.T_world_object[:1], len(predicted), axis=0),
+                            trial.planned_finger, 0.01)
+    arrival = int(np.argmax(gap <= 0.005))
+    assert arrival > 5 and np.array_equal(predicted[:arrival + 1], np.repeat(predicted[:1], arrival + 1, axis=0))
+    assert not np.allclose(predicted[-1], predicted[0])  # and moves it once it is pushed
 
 
 def test_turning_a_level_slide_about_up_turns_its_direction_only():
