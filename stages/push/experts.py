@@ -25,9 +25,10 @@ from stages.push.kde_expert import Conditioned, ConditionalKDE, concatenate, log
 from stages.push.objects import ObjectModel
 from stages.push.predictor import PushPredictor
 from stages.push.product_of_experts import DEFAULT_MAXITER, DEFAULT_POPSIZE, bounds_around, maximise_product
-from stages.push.trials import PushTrial
+from stages.push.trials import PushTrial, evenly
 
-# Bandwidths, set once for every experiment (the paper tuned its bandwidths once by hand).
+# Bandwidths: the start of each fit's search (`select_bandwidths`), and the motion bandwidth that
+# bounds the optimiser's search (the paper tuned its bandwidths once by hand).
 MOTION_BANDWIDTH = (0.01, 0.01, 0.01, 0.001, 0.001, 0.001)  # rad, rad, rad, m, m, m per step
 # The shape experts judge a part's tilt and its lift or sink in a levelled frame, and leave its
 # sliding and turning across the table free (infinite bandwidth: `levelled_frames`).
@@ -39,6 +40,7 @@ CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH,
 OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "shape": SHAPE_MOTION_BANDWIDTH}
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
 SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned about the up axis in steps of 45°
+BANDWIDTH_SCALES = (0.5, 1.0, 2.0)  # factors of the start bandwidths a search tries, outcome and conditioning
 
 
 def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -103,16 +105,26 @@ class ExpertPredictor(PushPredictor):
         popsize, maxiter: differential evolution's population (per dimension) and generations.
         prior_distance: each expert's prior pseudo-count (`ConditionalKDE`): how far its nearest
             training situation may be, in bandwidths, before it defers to the others.
+        bandwidth_scales: factors of each expert's start bandwidths (outcome × conditioning)
+            searched by held-out log-likelihood on the training pushes (`select_bandwidths`),
+            e.g. `BANDWIDTH_SCALES`; () keeps the start. Off by default: the likeliest
+            bandwidths are the narrowest, and their product predicts worse open loop.
+        tuning_samples: samples per expert the search scores on.
         finger_radius: tip radius, m.
         random_state: seeds the optimiser; the same seed gives the same prediction.
+
+    Fitted attributes: `bandwidth_scales_` (per expert, the chosen outcome and conditioning
+    factors) and `bandwidth_scores_` (per expert and pair, the held-out log-likelihood per step).
     """
 
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
-                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, finger_radius: float = 0.01,
-                 random_state=0):
+                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, bandwidth_scales=(),
+                 tuning_samples: int = 6000, finger_radius: float = 0.01, random_state=0):
         self.experts = experts
         self.n_neighbours = n_neighbours
         self.prior_distance = prior_distance
+        self.bandwidth_scales = bandwidth_scales
+        self.tuning_samples = tuning_samples
         self.popsize = popsize
         self.maxiter = maxiter
         self.finger_radius = finger_radius
@@ -131,17 +143,29 @@ class ExpertPredictor(PushPredictor):
             raise ValueError(f"experts must include 'global' and be among global, local, shape; got {self.experts}")
         samples = [training_samples(trial, self.finger_radius) for trial in trials]
         transferred = [training_samples(trial, self.finger_radius) for trial in transfer_trials]
-        self.experts_ = {}
+        self.experts_, self.bandwidth_scales_, self.bandwidth_scores_ = {}, {}, []
         for name in self.experts:
             learned_from = samples if name == "global" else samples + transferred
-            X = np.concatenate([s[name][0] for s in learned_from])
-            Y = np.concatenate([s[name][1] for s in learned_from])
+            X, Y, groups = _stacked(learned_from, name)
             if len(Y) == 0:  # a shape expert of pushes that never touch the object: the others predict
                 continue
-            self.experts_[name] = ConditionalKDE(
-                x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=OUTCOME_BANDWIDTHS[name],
-                n_neighbours=self.n_neighbours, prior_distance=self.prior_distance).fit(X, Y)
+            expert = ConditionalKDE(x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=OUTCOME_BANDWIDTHS[name],
+                                    n_neighbours=self.n_neighbours, prior_distance=self.prior_distance)
+            if self.bandwidth_scales and len(np.unique(groups)) >= 2:
+                scores = select_bandwidths(expert, *evenly(self.tuning_samples, X, Y, groups), self.bandwidth_scales)
+                best = max(scores, key=lambda row: row["log_likelihood"])
+                self.bandwidth_scales_[name] = (best["outcome_scale"], best["conditioning_scale"])
+                self.bandwidth_scores_ += [{"expert": name, **row} for row in scores]
+                expert.set_params(y_bandwidth=tuple(np.multiply(OUTCOME_BANDWIDTHS[name], best["outcome_scale"])),
+                                  x_bandwidth=tuple(np.multiply(CONDITIONING_BANDWIDTHS[name],
+                                                                best["conditioning_scale"])))
+            self.experts_[name] = expert.fit(X, Y)
         return super().fit(trials)
+
+    def chosen_settings(self) -> dict[str, float]:
+        """Per expert, the chosen factors of its start bandwidths."""
+        return {f"{name}_{kind}_scale": scales[i] for name, scales in self.bandwidth_scales_.items()
+                for i, kind in enumerate(("outcome", "conditioning"))}
 
     def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray,
                            yaw: float | None = None) -> np.ndarray:
@@ -214,34 +238,46 @@ class _Step(NamedTuple):
     guesses: list[np.ndarray]
 
 
-def bandwidth_likelihoods(trials: list[PushTrial], scales=(0.5, 1.0, 2.0), finger_radius: float = 0.01,
-                          folds: int = 5) -> list[dict]:
-    """Held-out log-likelihood of each expert's one-step motions, the bandwidths scaled.
+def _stacked(samples: list[dict], name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One expert's (conditioning, outcome) pairs of every trial's samples, and the trial of each."""
+    X = np.concatenate([s[name][0] for s in samples])
+    Y = np.concatenate([s[name][1] for s in samples])
+    groups = np.concatenate([np.full(len(s[name][0]), i) for i, s in enumerate(samples)])
+    return X, Y, groups
 
-    The check that the fixed bandwidths are sound: scikit-learn's `GridSearchCV` over scale
-    factors of the outcome and the conditioning bandwidths, folds grouped by trial (the steps of
-    one push are not independent). One row per expert and pair of scales, mean and spread over
-    folds of the mean log density per step [nats].
-    """
+
+def select_bandwidths(expert: ConditionalKDE, X: np.ndarray, Y: np.ndarray, groups: np.ndarray, scales,
+                      folds: int = 3) -> list[dict]:
+    """Held-out log-likelihood per step (nats) of `expert` with its bandwidths scaled, for every
+    pair of outcome and conditioning factors in `scales`: scikit-learn's `GridSearchCV`, folds
+    grouped by push (the steps of one push are not independent)."""
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
+    distinct = len(np.unique(groups))
+    if distinct < 2:
+        raise ValueError(f"a bandwidth search needs samples from at least 2 pushes, got {distinct}")
+    pairs = [(y, x) for y in scales for x in scales]
+    grid = [{"y_bandwidth": [tuple(np.multiply(expert.y_bandwidth, y))],
+             "x_bandwidth": [tuple(np.multiply(expert.x_bandwidth, x))]} for y, x in pairs]
+    search = GridSearchCV(expert, grid, cv=GroupKFold(min(folds, distinct))).fit(X, Y, groups=groups)
+    results = search.cv_results_
+    return [{"outcome_scale": y, "conditioning_scale": x, "log_likelihood": float(results["mean_test_score"][i]),
+             "sd_over_folds": float(results["std_test_score"][i])} for i, (y, x) in enumerate(pairs)]
+
+
+def bandwidth_likelihoods(trials: list[PushTrial], scales=BANDWIDTH_SCALES, finger_radius: float = 0.01,
+                          folds: int = 5) -> list[dict]:
+    """Held-out log-likelihood of each expert's one-step motions, its start bandwidths scaled
+    (`select_bandwidths` with `folds` folds, on every sample). One row per expert and pair of
+    scales, mean and spread over folds of the mean log density per step [nats]."""
     samples = [training_samples(trial, finger_radius) for trial in trials]
     rows = []
-    for name, x_bandwidth in CONDITIONING_BANDWIDTHS.items():
-        X = np.concatenate([s[name][0] for s in samples])
-        Y = np.concatenate([s[name][1] for s in samples])
-        groups = np.concatenate([np.full(len(s[name][0]), i) for i, s in enumerate(samples)])
-        pairs = [(y, x) for y in scales for x in scales]
-        grid = [{"y_bandwidth": [tuple(np.multiply(OUTCOME_BANDWIDTHS[name], y))],
-                 "x_bandwidth": [tuple(np.multiply(x_bandwidth, x))]} for y, x in pairs]
-        distinct = len(np.unique(groups))
-        if distinct < 2:
-            raise ValueError(f"the {name} expert needs samples from at least 2 pushes, got {distinct}")
-        search = GridSearchCV(ConditionalKDE(), grid, cv=GroupKFold(min(folds, distinct))).fit(X, Y, groups=groups)
-        scores = search.cv_results_
-        for i, (y, x) in enumerate(pairs):
-            rows.append({"expert": name, "samples": len(X), "outcome scale": y, "conditioning scale": x,
-                         "log-lik per step": float(scores["mean_test_score"][i]),
-                         "sd over folds": float(scores["std_test_score"][i]),
-                         "best": bool(scores["rank_test_score"][i] == 1)})
+    for name in CONDITIONING_BANDWIDTHS:
+        X, Y, groups = _stacked(samples, name)
+        expert = ConditionalKDE(x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=OUTCOME_BANDWIDTHS[name])
+        scores = select_bandwidths(expert, X, Y, groups, scales, folds)
+        best = max(row["log_likelihood"] for row in scores)
+        rows += [{"expert": name, "samples": len(X), "outcome scale": row["outcome_scale"],
+                  "conditioning scale": row["conditioning_scale"], "log-lik per step": row["log_likelihood"],
+                  "sd over folds": row["sd_over_folds"], "best": row["log_likelihood"] == best} for row in scores]
     return rows

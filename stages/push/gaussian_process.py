@@ -19,8 +19,8 @@ from stages.common import se3
 from stages.push import frames
 from stages.push.objects import ObjectModel
 from stages.push.predictor import PushPredictor
-from stages.push.regression import CONTACT_MARGIN, evenly, one_step_pairs, touching
-from stages.push.trials import PushTrial
+from stages.push.regression import CONTACT_MARGIN, one_step_pairs, touching
+from stages.push.trials import PushTrial, evenly
 
 
 class GaussianProcessPredictor(PushPredictor):

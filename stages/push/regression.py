@@ -23,7 +23,7 @@ from stages.push import frames
 from stages.push.lwpr import LWPRRegressor
 from stages.push.objects import ObjectModel
 from stages.push.predictor import PushPredictor
-from stages.push.trials import PushTrial
+from stages.push.trials import PushTrial, evenly
 
 CONTACT_MARGIN = 0.005  # m: a step is learned and predicted while the finger is this near the object
 
@@ -53,14 +53,6 @@ def touching(model: ObjectModel, T_world_object: np.ndarray, finger: np.ndarray,
     """(N,) whether the finger tip is within `margin` of the object at each pose."""
     _, gap = frames.contact_frames(model, np.asarray(T_world_object), np.asarray(finger), finger_radius)
     return gap <= margin
-
-
-def evenly(count: int, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
-    """At most `count` rows of each array, drawn evenly over them (consecutive steps add little)."""
-    if len(arrays[0]) <= count:
-        return arrays
-    keep = np.linspace(0, len(arrays[0]) - 1, count).round().astype(int)
-    return tuple(a[keep] for a in arrays)
 
 
 def standardised_error(Y: np.ndarray, predicted: np.ndarray) -> float:

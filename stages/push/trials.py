@@ -84,3 +84,12 @@ def load_trials(steps: pd.DataFrame, trials: pd.DataFrame, source: str = "trials
         result.append(PushTrial(int(row.trial), model, poses_of(frame, "object"), finger, poses_of(frame, "true_object"),
                                 planned_path(row, frame["time"].to_numpy(), finger)))
     return result
+
+
+def evenly(count: int, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """At most `count` rows of each array, drawn evenly over them: consecutive steps of a push add
+    little, so a learner that cannot take every step takes them spread over all pushes."""
+    if len(arrays[0]) <= count:
+        return arrays
+    keep = np.linspace(0, len(arrays[0]) - 1, count).round().astype(int)
+    return tuple(a[keep] for a in arrays)

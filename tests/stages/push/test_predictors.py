@@ -8,7 +8,7 @@ import pytest
 
 from stages.common import metrics, se3
 from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor
-from stages.push.experts import SHAPE_HEADINGS, ExpertPredictor, training_samples, turned_about
+from stages.push.experts import MOTION_BANDWIDTH, SHAPE_HEADINGS, ExpertPredictor, training_samples, turned_about
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
 from stages.push import physics
@@ -181,3 +181,14 @@ def test_shape_samples_slide_every_way_alike(boxes):
     x, y = training_samples(boxes[0], 0.01)["shape"]
     assert len(x) % SHAPE_HEADINGS == 0 and len(x) > 0
     assert np.abs(y[:, 3:5].mean(axis=0)).max() < 1e-3 * np.abs(y[:, 3:5]).mean()
+
+
+def test_a_bandwidth_search_scores_every_pair_on_held_out_pushes_and_keeps_the_best(boxes):
+    predictor = ExpertPredictor(experts=("global",), bandwidth_scales=(0.5, 2.0), tuning_samples=800).fit(boxes[:6])
+    scores = [row for row in predictor.bandwidth_scores_ if row["expert"] == "global"]
+    assert len(scores) == 4 and all(np.isfinite(row["log_likelihood"]) for row in scores)
+    best = max(scores, key=lambda row: row["log_likelihood"])
+    assert predictor.bandwidth_scales_["global"] == (best["outcome_scale"], best["conditioning_scale"])
+    np.testing.assert_allclose(predictor.experts_["global"].y_bandwidth_,
+                               np.multiply(MOTION_BANDWIDTH, best["outcome_scale"]))
+    assert ExpertPredictor(experts=("global",)).fit(boxes[:6]).chosen_settings() == {}  # no search by default
