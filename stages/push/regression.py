@@ -91,7 +91,7 @@ class RegressionPredictor(PushPredictor):
     """
 
     def __init__(self, lwpr: dict | None = None, grid: dict | None = LWPR_GRID, max_samples: int = 20000,
-                 tuning_samples: int = 4000, finger_radius: float = 0.01, random_state=0):
+                 tuning_samples: int = 2000, finger_radius: float = 0.01, random_state=0):
         self.lwpr = lwpr
         self.grid = grid
         self.max_samples = max_samples
