@@ -15,15 +15,12 @@ import numpy as np
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from stages.common import se3
 from stages.push import frames
-from stages.push.objects import ObjectModel
-from stages.push.predictor import PushPredictor
-from stages.push.regression import CONTACT_MARGIN, one_step_pairs, touching
+from stages.push.regression import TouchedStepRegression
 from stages.push.trials import PushTrial, evenly
 
 
-class GaussianProcessPredictor(PushPredictor):
+class GaussianProcessPredictor(TouchedStepRegression):
     """One GP from the global conditioning to the one-step motion (its mean, each step).
 
     Args:
@@ -41,9 +38,7 @@ class GaussianProcessPredictor(PushPredictor):
         self.random_state = random_state
 
     def fit(self, trials: list[PushTrial]) -> "GaussianProcessPredictor":
-        X, Y, _ = one_step_pairs(trials, self.finger_radius)
-        if not len(X):
-            raise ValueError(f"no training step has the finger within {CONTACT_MARGIN * 1000:.0f} mm of the object")
+        X, Y, _ = self._training_pairs(trials)
         X, Y = evenly(self.max_samples, X, Y)
         self.input_scale_ = np.asarray(frames.GLOBAL_FEATURE_SCALES)
         kernel = (ConstantKernel(1.0, (1e-3, 1e3)) * RBF(np.full(X.shape[1], 10.0), (1e-1, 1e4))
@@ -59,9 +54,5 @@ class GaussianProcessPredictor(PushPredictor):
         return {"amplitude": float(kernel.k1.k1.constant_value), "noise": float(kernel.k2.noise_level),
                 **{f"length_scale_{i}": float(v) for i, v in enumerate(scales)}}
 
-    def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
-        T = np.asarray(T_world_object, dtype=float)
-        if not touching(model, T[None], finger[None], self.finger_radius)[0]:
-            return T
-        x = frames.global_features(T[None], finger[None], finger_next[None], yaw)
-        return T @ se3.from_euler6(self.model_.predict(x / self.input_scale_)[0])
+    def _motion(self, x: np.ndarray) -> np.ndarray:
+        return self.model_.predict(x / self.input_scale_)[0]

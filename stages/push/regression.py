@@ -73,7 +73,28 @@ def select_settings(X: np.ndarray, Y: np.ndarray, groups: np.ndarray, grid: dict
     return search.best_params_, scores
 
 
-class RegressionPredictor(PushPredictor):
+class TouchedStepRegression(PushPredictor):
+    """Base of the one-step regressions: learned from the touched steps (`one_step_pairs`), applied
+    while the finger touches, the object left still otherwise. Subclasses fill `_motion`."""
+
+    def _training_pairs(self, trials: list[PushTrial]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        X, Y, groups = one_step_pairs(trials, self.finger_radius)
+        if not len(X):
+            raise ValueError(f"no training step has the finger within {CONTACT_MARGIN * 1000:.0f} mm of the object")
+        return X, Y, groups
+
+    def _motion(self, x: np.ndarray) -> np.ndarray:
+        """(6,) the body-frame motion the model predicts for one conditioning vector (1, 16)."""
+        raise NotImplementedError
+
+    def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
+        T = np.asarray(T_world_object, dtype=float)
+        if not touching(model, T[None], finger[None], self.finger_radius)[0]:
+            return T
+        return T @ se3.from_euler6(self._motion(frames.global_features(T[None], finger[None], finger_next[None], yaw)))
+
+
+class RegressionPredictor(TouchedStepRegression):
     """One LWPR model from the global conditioning to the one-step motion of a touched object.
 
     Args:
@@ -100,9 +121,7 @@ class RegressionPredictor(PushPredictor):
         self.random_state = random_state
 
     def fit(self, trials: list[PushTrial]) -> "RegressionPredictor":
-        X, Y, groups = one_step_pairs(trials, self.finger_radius)
-        if not len(X):
-            raise ValueError(f"no training step has the finger within {CONTACT_MARGIN * 1000:.0f} mm of the object")
+        X, Y, groups = self._training_pairs(trials)
         settings = {**LWPR_SETTINGS, **(self.lwpr or {})}
         self.tuning_scores_ = []
         if self.grid and len(np.unique(groups)) >= 2:
@@ -118,9 +137,5 @@ class RegressionPredictor(PushPredictor):
         """The searched LWPR settings the final model used."""
         return {name: self.settings_[name] for name in (self.grid or {})}
 
-    def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
-        T = np.asarray(T_world_object, dtype=float)
-        if not touching(model, T[None], finger[None], self.finger_radius)[0]:
-            return T
-        x = frames.global_features(T[None], finger[None], finger_next[None], yaw)
-        return T @ se3.from_euler6(self.model_.predict(x)[0])
+    def _motion(self, x: np.ndarray) -> np.ndarray:
+        return self.model_.predict(x)[0]
