@@ -137,6 +137,9 @@ def paper_comparison(summary: pd.DataFrame) -> str:
                "pool_trials paper": float(theirs["train_trials"].iloc[0]) if found else float("nan")}
         for column in ("E_av", "E_av_norm", "E_f", "E_f_norm"):
             row[f"{column} ours"] = getattr(ours, column)
+            if column.endswith("_norm"):
+                row[f"{column} ours ±95 %"] = getattr(ours, f"{column}_ci95")
             row[f"{column} paper"] = float(theirs[column].iloc[0]) if found else float("nan")
         rows.append(row)
-    return markdown_table(pd.DataFrame(rows)) + "\n\nPaper: Table I of the push paper, as printed (—: not reported)."
+    return (markdown_table(pd.DataFrame(rows)) + "\n\nPaper: Table I of the push paper, as printed (—: not reported). "
+            "±95 %: half width of our interval, over fold means (one split: over test pushes).")

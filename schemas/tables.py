@@ -221,6 +221,10 @@ PUSH_SUMMARY = table(
         *_ERROR_FIELDS,
         field("E_av_std", pa.float64(), "m", "standard deviation over test trials of E_av"),
         field("E_av_norm_std", pa.float64(), "1", "standard deviation over test trials of E_av_norm"),
+        field("E_av_norm_ci95", pa.float64(), "1",
+              "half width of the 95 % Student-t interval of E_av_norm: over fold means (cross-validation) or test "
+              "pushes (transfer)"),
+        field("E_f_norm_ci95", pa.float64(), "1", "the same for E_f_norm"),
         *_VIOLATIONS,
         *_penetrations(", mean over the test pushes"),
     ],
@@ -661,6 +665,28 @@ PUSH_HORIZONS = table(
         field("E_norm", pa.float64(), "1", "summed error over the summed true displacement (1: no better than static)"),
         field("starts", pa.int32(), "1", "restarts measured"),
         field("pushes", pa.int32(), "1", "test pushes measured"),
+    ],
+)
+
+PUSH_ABLATION = table(
+    "push_ablation",
+    "push-ablation: per experiment and variant of the product of experts, its errors over the test pushes and "
+    "its paired difference to the full model on the same pushes.",
+    [
+        field("experiment", pa.string(), "", "experiment name"),
+        field("variant", pa.string(), "", "which experts take part, or which addition is switched off"),
+        field("predictor", pa.string(), "", "the predictor the variant changes"),
+        *_TRAINING_SIZES,
+        field("E_av_norm", pa.float64(), "1", "mean normalised average error over the test pushes (Eq. 16)"),
+        field("E_f_norm", pa.float64(), "1", "mean normalised final error over the test pushes"),
+        field("finger_penetration", pa.float64(), "mm·steps", "mean depth of the finger in the object, summed over a push"),
+        field("ground_penetration", pa.float64(), "mm·steps", "mean depth of the object in the table, summed over a push"),
+        field("E_av_norm_ci95", pa.float64(), "1", "half width of the 95 % Student-t interval of E_av_norm's mean over pushes"),
+        field("n_test", pa.int32(), "1", "test pushes"),
+        field("vs_full", pa.float64(), "1", "mean of E_av_norm minus the full model's, push by push"),
+        field("vs_full_low", pa.float64(), "1", "lower end of that difference's 95 % interval"),
+        field("vs_full_high", pa.float64(), "1", "upper end of that difference's 95 % interval"),
+        field("vs_full_p", pa.float64(), "1", "two-sided Wilcoxon signed-rank p-value of that difference"),
     ],
 )
 

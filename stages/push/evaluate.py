@@ -32,6 +32,7 @@ from schemas.errors import InputError  # noqa: E402
 from stages.common import metrics, se3  # noqa: E402
 from stages.common.atomic import AtomicFile  # noqa: E402
 from stages.common.figures import save_figure  # noqa: E402
+from stages.common.intervals import half_width  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.experts import ExpertPredictor  # noqa: E402
@@ -247,12 +248,17 @@ def fold_results(errors: pd.DataFrame) -> pd.DataFrame:
 def summarise(errors: pd.DataFrame) -> pd.DataFrame:
     """The paper's Table I: per experiment, training size and predictor, over all test trials.
 
-    Folds may differ by a trial in size, so means are over trials, not over fold means.
+    Folds may differ by a trial in size, so means are over trials, not over fold means. The
+    intervals are over fold means where there are folds (the folds' models are the independent
+    units), over test pushes for a transfer experiment's single split.
     """
     grouped = errors.groupby(GROUP, sort=False)
     table = grouped[ERRORS + PENETRATIONS].mean()
     table["E_av_std"] = grouped["E_av"].std(ddof=0)
     table["E_av_norm_std"] = grouped["E_av_norm"].std(ddof=0)
+    for column in ("E_av_norm", "E_f_norm"):
+        table[f"{column}_ci95"] = grouped.apply(lambda run: half_width(
+            run.groupby("fold")[column].mean() if run["fold"].nunique() > 1 else run[column]), include_groups=False)
     table["folds"] = grouped["fold"].nunique()
     table["n_test"] = grouped.size()
     table[VIOLATIONS] = grouped[VIOLATIONS].sum()
