@@ -26,6 +26,7 @@ from stages.grasp.strategies import PRESHAPES, STRATEGIES, paper_strategies
 from stages.grasp.touch_features import TOUCH_FEATURES
 from stages.grasp.tactile import TactileParams
 from stages.grasp.world import GraspWorldParams
+from stages.push.ablation import VARIANTS
 from stages.push.camera import CameraParams
 from stages.push.evaluate import PREDICTORS
 from stages.push.mit_push import TIP_RADIUS, parse_name, scan_mit_push
@@ -150,7 +151,8 @@ class PushExperimentConfig(RecordingSettings):
     The objects and push families of each experiment are fixed by its flow. `trials` lists the
     training-set sizes (the first N trials of the training data); `folds` is the cross-validation
     of experiments that test on their training data set; `test_trials` sizes the test set of the
-    transfer experiments (new push direction, new shape).
+    transfer experiments (new push direction, new shape); the first `horizon_trials` test pushes of
+    each fold also give h-step errors (`push_horizons`; each costs about five pushes' predictions).
     """
 
     trials: tuple[int, ...] = (900,)
@@ -159,6 +161,7 @@ class PushExperimentConfig(RecordingSettings):
     batch_size: int = 30
     n_points: int = 100
     rerun_trials: int = 3
+    horizon_trials: int = 3
     predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "static", "constant_velocity")
 
     def validate(self) -> None:
@@ -169,6 +172,8 @@ class PushExperimentConfig(RecordingSettings):
             raise InputError("must be at least 2", source="config", field="folds")
         if self.test_trials < 1:
             raise InputError("must be at least 1", source="config", field="test_trials")
+        if self.horizon_trials < 0:
+            raise InputError("must be 0 or more", source="config", field="horizon_trials")
         from stages.push.evaluate import PREDICTORS
 
         unknown = [name for name in self.predictors if name not in PREDICTORS]
@@ -192,6 +197,41 @@ class Exp2Config(PushExperimentConfig):
 
     trials: tuple[int, ...] = (9, 90, 450)
     predictors: tuple[str, ...] = ("multi_expert", "regression", "static", "constant_velocity")
+
+
+@dataclass(frozen=True)
+class PushAblationConfig(RecordingSettings):
+    """`push-ablation`: variants of the product of experts (`stages.push.ablation.VARIANTS`) on the
+    same test pushes of `experiments` (push-exp1: `folds`-fold cross-validation over `trials`
+    pushes; push-exp3: `trials` training pushes, `test_trials` test pushes of the new direction)."""
+
+    experiments: tuple[str, ...] = ("exp1", "exp3")
+    variants: tuple[str, ...] = tuple(VARIANTS)
+    trials: int = 90
+    test_trials: int = 100
+    folds: int = 10
+    batch_size: int = 30
+    n_points: int = 100
+
+    def validate(self) -> None:
+        super().validate()
+        unknown = [name for name in self.experiments if name not in ABLATION_EXPERIMENTS]
+        if unknown or not self.experiments:
+            raise InputError(f"unknown experiment '{unknown[0] if unknown else ''}' (known: "
+                             f"{', '.join(ABLATION_EXPERIMENTS)})", source="config", field="experiments")
+        unknown = [name for name in self.variants if name not in VARIANTS]
+        if unknown or "full" not in self.variants:
+            raise InputError(f"variants must include 'full' and be among {', '.join(VARIANTS)}"
+                             + (f"; got '{unknown[0]}'" if unknown else ""), source="config", field="variants")
+        if self.trials < 2:
+            raise InputError("must be at least 2", source="config", field="trials")
+        if not 2 <= self.folds <= self.trials:
+            raise InputError(f"must be between 2 and trials ({self.trials})", source="config", field="folds")
+        if self.test_trials < 1:
+            raise InputError("must be at least 1", source="config", field="test_trials")
+
+
+ABLATION_EXPERIMENTS = ("exp1", "exp3")  # experiments `push-ablation` knows (`pipeline.flows.ablation`)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 from pipeline.checks import check_camera_recordings, check_grasp_recordings, check_push_recordings
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
                               GraspKlrConfig, GraspPrimitivesConfig, GraspRealConfig, GraspSamplesConfig, GraspSimConfig,
-                              ImportBts3Config, ImportMitPushConfig, PushExperimentConfig, PushRealConfig, PushSimConfig,
+                              ImportBts3Config, ImportMitPushConfig, PushAblationConfig, PushExperimentConfig, PushRealConfig, PushSimConfig,
                               SelfExtendConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
@@ -61,6 +61,10 @@ FLOWS = {
               ("push-linked", "push paper annex: train on a cylinder and a box, test on linked cylinders",
                PushExperimentConfig),
           )),
+        FlowSpec("push-ablation", "which parts of the product of experts help: global only, + contact, + shape, "
+                                  "and each addition to the paper's KDE experts switched off, on the same pushes "
+                                  "of exp 1 and exp 3", PushAblationConfig, "pipeline.flows.ablation:push_ablation",
+                 check_push_recordings),
         FlowSpec("push-self-extend", "a module library meets known and new objects one visit at a time: identify "
                                      "the context of each push, refine or add modules; exploration by expected "
                                      "information and module disagreement vs random", SelfExtendConfig,

@@ -38,14 +38,16 @@ LOCAL_BANDWIDTH = (0.003, 0.001, 0.001, 0.001)  # gap (m), finger motion in the 
 SHAPE_BANDWIDTH = (0.05, 0.05, 0.05, 0.003)  # gravity direction (1), height above the table (m)
 CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
 OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "shape": SHAPE_MOTION_BANDWIDTH}
+SHAPE_JUDGES = {"tilt": SHAPE_MOTION_BANDWIDTH, "all": MOTION_BANDWIDTH}  # what the shape experts judge
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
 SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned about the up axis in steps of 45°
 BANDWIDTH_SCALES = (0.5, 1.0, 2.0)  # factors of the start bandwidths a search tries, outcome and conditioning
 
 
-def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def training_samples(trial: PushTrial, finger_radius: float,
+                     headings: int = SHAPE_HEADINGS) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per expert, the (conditioning, outcome) pairs of one observed trial: one per step for the
-    global and local experts, SHAPE_HEADINGS per shape frame and touching step for the shape expert.
+    global and local experts, `headings` per shape frame and touching step for the shape expert.
 
     The shape experts learn only from steps where the finger touches the object: they say how
     parts can move against the table when the object is pushed, tilting in every horizontal
@@ -68,9 +70,9 @@ def training_samples(trial: PushTrial, finger_radius: float) -> dict[str, tuple[
     shape_x = frames.shape_features(T[:-1][touching], T_B_S)
     shape_motion = frames.motion_in_frames(body[touching][:, None], frames.levelled_frames(T[:-1][touching], T_B_S))
     up = np.array([0.0, 0.0, 1.0])  # levelled frames' z
-    headings = 2.0 * np.pi * np.arange(SHAPE_HEADINGS) / SHAPE_HEADINGS
-    shape_x = np.repeat(shape_x[None], SHAPE_HEADINGS, axis=0)
-    shape_y = np.stack([se3.to_euler6(turned_about(shape_motion, up, heading)) for heading in headings])
+    angles = 2.0 * np.pi * np.arange(headings) / headings
+    shape_x = np.repeat(shape_x[None], headings, axis=0)
+    shape_y = np.stack([se3.to_euler6(turned_about(shape_motion, up, angle)) for angle in angles])
     return {
         "global": (frames.global_features(T[:-1], finger[:-1], finger[1:], yaw), se3.to_euler6(body)),
         "local": (frames.local_features(T_B_Bl, gap, T[:-1], finger[:-1], finger[1:]),
@@ -104,7 +106,12 @@ class ExpertPredictor(PushPredictor):
         n_neighbours: kernels per expert and step, the nearest in its conditioning space.
         popsize, maxiter: differential evolution's population (per dimension) and generations.
         prior_distance: each expert's prior pseudo-count (`ConditionalKDE`): how far its nearest
-            training situation may be, in bandwidths, before it defers to the others.
+            training situation may be, in bandwidths, before it defers to the others; np.inf: none.
+        floor_distance: each expert's density floor (`ConditionalKDE`), in bandwidths; np.inf: none.
+        shape_headings: copies of each shape-expert sample turned about the up axis
+            (`turned_about`); 1 keeps the pushes' own headings.
+        shape_judges: what the shape experts judge: "tilt" (tilt, lift and sink,
+            `SHAPE_MOTION_BANDWIDTH`) or "all" (the whole motion, `MOTION_BANDWIDTH`).
         bandwidth_scales: factors of each expert's start bandwidths (outcome × conditioning)
             searched by held-out log-likelihood on the training pushes (`select_bandwidths`),
             e.g. `BANDWIDTH_SCALES`; () keeps the start. Off by default: the likeliest
@@ -118,11 +125,15 @@ class ExpertPredictor(PushPredictor):
     """
 
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
-                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, bandwidth_scales=(),
+                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, floor_distance: float = 8.0,
+                 shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt", bandwidth_scales=(),
                  tuning_samples: int = 6000, finger_radius: float = 0.01, random_state=0):
         self.experts = experts
         self.n_neighbours = n_neighbours
         self.prior_distance = prior_distance
+        self.floor_distance = floor_distance
+        self.shape_headings = shape_headings
+        self.shape_judges = shape_judges
         self.bandwidth_scales = bandwidth_scales
         self.tuning_samples = tuning_samples
         self.popsize = popsize
@@ -141,22 +152,28 @@ class ExpertPredictor(PushPredictor):
         unknown = set(self.experts) - {"global", "local", "shape"}
         if unknown or "global" not in self.experts:
             raise ValueError(f"experts must include 'global' and be among global, local, shape; got {self.experts}")
-        samples = [training_samples(trial, self.finger_radius) for trial in trials]
-        transferred = [training_samples(trial, self.finger_radius) for trial in transfer_trials]
+        if self.shape_judges not in SHAPE_JUDGES:
+            raise ValueError(f"shape_judges must be one of {', '.join(SHAPE_JUDGES)}; got {self.shape_judges!r}")
+        if self.shape_headings < 1:
+            raise ValueError(f"shape_headings must be at least 1, got {self.shape_headings}")
+        samples = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in trials]
+        transferred = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in transfer_trials]
+        outcome_bandwidths = {**OUTCOME_BANDWIDTHS, "shape": SHAPE_JUDGES[self.shape_judges]}
         self.experts_, self.bandwidth_scales_, self.bandwidth_scores_ = {}, {}, []
         for name in self.experts:
             learned_from = samples if name == "global" else samples + transferred
             X, Y, groups = _stacked(learned_from, name)
             if len(Y) == 0:  # a shape expert of pushes that never touch the object: the others predict
                 continue
-            expert = ConditionalKDE(x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=OUTCOME_BANDWIDTHS[name],
-                                    n_neighbours=self.n_neighbours, prior_distance=self.prior_distance)
+            expert = ConditionalKDE(x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=outcome_bandwidths[name],
+                                    n_neighbours=self.n_neighbours, prior_distance=self.prior_distance,
+                                    floor_distance=self.floor_distance)
             if self.bandwidth_scales and len(np.unique(groups)) >= 2:
                 scores = select_bandwidths(expert, *evenly(self.tuning_samples, X, Y, groups), self.bandwidth_scales)
                 best = max(scores, key=lambda row: row["log_likelihood"])
                 self.bandwidth_scales_[name] = (best["outcome_scale"], best["conditioning_scale"])
                 self.bandwidth_scores_ += [{"expert": name, **row} for row in scores]
-                expert.set_params(y_bandwidth=tuple(np.multiply(OUTCOME_BANDWIDTHS[name], best["outcome_scale"])),
+                expert.set_params(y_bandwidth=tuple(np.multiply(outcome_bandwidths[name], best["outcome_scale"])),
                                   x_bandwidth=tuple(np.multiply(CONDITIONING_BANDWIDTHS[name],
                                                                 best["conditioning_scale"])))
             self.experts_[name] = expert.fit(X, Y)

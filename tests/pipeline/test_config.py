@@ -91,3 +91,13 @@ def test_a_section_the_flow_does_not_use_is_not_checked(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="not beside the project") as raised:
         configlib.resolve(GraspRealConfig)
     assert raised.value.field == "path"
+
+
+@pytest.mark.parametrize("override, key", [("variants=[global]", "variants"), ("variants=[full, flat]", "variants"),
+                                           ("experiments=[exp2]", "experiments"), ("folds=100", "folds")])
+def test_the_ablation_rejects_what_it_cannot_compare(override, key):
+    from pipeline.configs import PushAblationConfig
+
+    with pytest.raises(InputError) as error:
+        configlib.resolve(PushAblationConfig, overrides=[override])
+    assert error.value.field == key

@@ -192,3 +192,15 @@ def test_a_bandwidth_search_scores_every_pair_on_held_out_pushes_and_keeps_the_b
     np.testing.assert_allclose(predictor.experts_["global"].y_bandwidth_,
                                np.multiply(MOTION_BANDWIDTH, best["outcome_scale"]))
     assert ExpertPredictor(experts=("global",)).fit(boxes[:6]).chosen_settings() == {}  # no search by default
+
+
+def test_the_ablation_switches_reach_the_experts(boxes):
+    plain = ExpertPredictor(prior_distance=np.inf, floor_distance=np.inf, shape_headings=1,
+                            shape_judges="all").fit(boxes[:4])
+    full = ExpertPredictor().fit(boxes[:4])
+    shape, full_shape = plain.experts_["shape"], full.experts_["shape"]
+    assert len(full_shape.Y_) == SHAPE_HEADINGS * len(shape.Y_)
+    assert np.isinf(full_shape.y_bandwidth_).sum() == 3 and np.isfinite(shape.y_bandwidth_).all()
+    assert all(np.isneginf(e.log_floor_) and np.isneginf(e.log_prior_count_) for e in plain.experts_.values())
+    with pytest.raises(ValueError, match="shape_judges"):
+        ExpertPredictor(shape_judges="slides").fit(boxes[:2])
