@@ -96,6 +96,7 @@ class DemoConfig(PushRecordingConfig):
     folds: int = 2
     n_points: int = 200
     predictors: tuple[str, ...] = ("multi_expert", "regression", "physics", "static", "constant_velocity")
+    horizon_trials: int = 1  # test pushes per fold that also give h-step errors (`push_horizons`; 0: none)
     track_pushes: int = 1  # camera pushes tracked with and without the learned model (0: none)
     track_camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True, width=320, height=240,
                                                                             focal_px=262.5))
@@ -120,6 +121,8 @@ class DemoConfig(PushRecordingConfig):
 
     def validate(self) -> None:
         super().validate()
+        if self.horizon_trials < 0:
+            raise InputError("must be 0 or more", source="config", field="horizon_trials")
         if self.grasps:
             self.grasp.validate()
         if self.plan_grasps:

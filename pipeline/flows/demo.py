@@ -47,7 +47,7 @@ def demo(ctx: RunContext, config: DemoConfig) -> None:
                                   train_sizes=None, folds=config.folds, n_points=config.n_points, seed=config.seed,
                                   finger_radius=config.world.finger_radius, train_dataset=DEFAULT_DATASET,
                                   settings={"physics": {"tuning_trials": 3}, "regression": {"lwpr": {"n_epochs": 2}}},
-                                  blueprint=blueprint, horizon_trials=1)
+                                  blueprint=blueprint, horizon_trials=config.horizon_trials)
     filmed = [path for path in episodes if has_camera(path)]
     model = outputs.get("models/demo-multi_expert.joblib")
     trackers = [name for name in config.trackers if name == "static" or model is not None]

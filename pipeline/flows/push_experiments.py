@@ -75,4 +75,4 @@ def push_experiment(ctx: RunContext, config: PushExperimentConfig) -> None:
                         train_sizes=list(config.trials), folds=config.folds, n_points=config.n_points,
                         seed=config.seed, finger_radius=config.world.finger_radius, train_dataset="train",
                         test_dataset="test" if experiment.test is not None else None,
-                        rerun_trials=config.rerun_trials, blueprint=blueprint)
+                        rerun_trials=config.rerun_trials, horizon_trials=config.horizon_trials, blueprint=blueprint)

@@ -20,8 +20,9 @@ from stages.common.rerun_log import rerun_executable, verify_rrd
 
 # The self-extending learner's step is the `push-self-extend` flow's, tested there at a tiny size.
 # The filmed push keeps the demo's 320x240: at 160x120 both image trackers lose this push's box.
+# The h-step table (five pushes' predictions per push measured) is tested with the push experiments.
 SMALL = ["trials=4", "batch_size=2", "n_points=50", "closed_loop.max_hypotheses=3", "closed_loop.trials=2",
-         "closed_loop.max_attempts=2", "self_extend=false"]
+         "closed_loop.max_attempts=2", "self_extend=false", "horizon_trials=0"]
 GRASP_STAGES = {"simulate-grasps[cylinder/side/0]", "extract-grasps", "evaluate-grasps[known/adaboost/tactile+joints]",
                 "evaluate-grasps[known/klr/tactile+pose]", "grasp-summary", "label-ceiling", "simulate-planned[box]",
                 "calibrate[adaboost/tactile+joints]", "closed-loop[box]", "closed-loop-summary"}
