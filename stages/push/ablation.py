@@ -2,10 +2,10 @@
 
 The variants build up the product (the global expert alone, with the contact expert, with the
 shape experts) and then switch off, one at a time, each thing ours adds to the paper's KDE
-experts: the prior pseudo-count, the density floor, the shape samples' heading copies and the
-shape experts' judging only tilt, lift and sink. The nearest-neighbour truncation cannot be
-switched off at the training sizes (every kernel at every optimiser generation); its variant
-widens it 4 times instead. Each variant predicts the same test pushes as the full model, so
+experts: the prior pseudo-count, the density floor and the shape experts' judging only tilt,
+lift and sink. The nearest-neighbour truncation cannot be switched off at the training sizes
+(every kernel at every optimiser generation); its variant widens it 4 times instead. One
+variant adds what the ablation showed does not help, the shape samples' heading copies. Each variant predicts the same test pushes as the full model, so
 `tables/push_ablation.parquet` compares them push by push: a paired difference to `full` with its
 95 % interval and a Wilcoxon signed-rank p-value.
 """
@@ -32,7 +32,7 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "no_prior": ("multi_expert", {"prior_distance": np.inf}),
     "no_floor": ("multi_expert", {"floor_distance": np.inf}),
     "neighbours_128": ("multi_expert", {"n_neighbours": 128}),
-    "one_heading": ("multi_expert", {"shape_headings": 1}),
+    "heading_copies": ("multi_expert", {"shape_headings": 8}),
     "shape_judges_all": ("multi_expert", {"shape_judges": "all"}),
 }
 MEASURES = ["E_av_norm", "E_f_norm", "finger_penetration", "ground_penetration"]

@@ -40,7 +40,10 @@ CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH,
 OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "shape": SHAPE_MOTION_BANDWIDTH}
 SHAPE_JUDGES = {"tilt": SHAPE_MOTION_BANDWIDTH, "all": MOTION_BANDWIDTH}  # what the shape experts judge
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
-SHAPE_HEADINGS = 8  # copies of each shape-expert sample, its motion turned about the up axis in steps of 45°
+# Copies of each shape-expert sample, its motion turned about the up axis in equal steps; 1: none.
+# `push-ablation` measured the copies (8, every 45°): no change in E_av^norm on exp 1 or exp 3,
+# and about three times the ground penetration, so the pushes keep their own headings.
+SHAPE_HEADINGS = 1
 BANDWIDTH_SCALES = (0.5, 1.0, 2.0)  # factors of the start bandwidths a search tries, outcome and conditioning
 
 
@@ -50,8 +53,8 @@ def training_samples(trial: PushTrial, finger_radius: float,
     global and local experts, `headings` per shape frame and touching step for the shape expert.
 
     The shape experts learn only from steps where the finger touches the object: they say how
-    parts can move against the table when the object is pushed, tilting in every horizontal
-    direction alike (`turned_about`). Their motions are those of levelled frames
+    parts can move against the table when the object is pushed (with `headings` > 1, tilting in
+    every horizontal direction alike: `turned_about`). Their motions are those of levelled frames
     (`frames.levelled_frames`), judged only in what the table constrains: tilt, lift and sink.
     A uniform table says nothing of how far or which way a part slides, and shape experts that
     judged sliding too pulled every prediction towards rest: K experts whose density over
@@ -84,11 +87,10 @@ def training_samples(trial: PushTrial, finger_radius: float,
 def turned_about(motion: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Body-frame motions (..., 4, 4) turned by `angle` about `axis` (..., 3, unit) of their frame.
 
-    The shape experts learn how a part tilts against the table, which is the same whichever way
-    it tips: the table is uniform and they know nothing of the finger. Learned from the
-    training pushes alone they would also learn the pushes' directions (in exp 3 every training
-    push drives the polyflap the same way in its own frame) and out-vote the contact expert on a
-    push from the other side. Each sample is therefore also shown turned about the up axis.
+    A uniform table lets a part tip the same whichever way it is pushed, so the shape experts'
+    samples may also be shown turned about the up axis (`training_samples`' `headings`), lest they
+    learn only the training pushes' directions (in exp 3 every training push drives the polyflap
+    the same way in its own frame).
     """
     Q = Rotation.from_rotvec((axis * angle).reshape(-1, 3)).as_matrix().reshape(*axis.shape[:-1], 3, 3)
     turned = motion.copy()
@@ -109,7 +111,7 @@ class ExpertPredictor(PushPredictor):
             training situation may be, in bandwidths, before it defers to the others; np.inf: none.
         floor_distance: each expert's density floor (`ConditionalKDE`), in bandwidths; np.inf: none.
         shape_headings: copies of each shape-expert sample turned about the up axis
-            (`turned_about`); 1 keeps the pushes' own headings.
+            (`turned_about`); 1, the default, keeps the pushes' own headings.
         shape_judges: what the shape experts judge: "tilt" (tilt, lift and sink,
             `SHAPE_MOTION_BANDWIDTH`) or "all" (the whole motion, `MOTION_BANDWIDTH`).
         bandwidth_scales: factors of each expert's start bandwidths (outcome × conditioning)

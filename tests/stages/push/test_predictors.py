@@ -175,11 +175,11 @@ def test_turning_a_level_slide_about_up_turns_its_direction_only():
     np.testing.assert_allclose(se3.to_euler6(turned), [0.0, 0.0, 0.1, 0.0, 0.003, 0.0], atol=1e-12)
 
 
-def test_shape_samples_slide_every_way_alike(boxes):
-    """Whichever way the training pushes went, the shape experts see horizontal slides of every
-    heading, so on average they point nowhere."""
-    x, y = training_samples(boxes[0], 0.01)["shape"]
-    assert len(x) % SHAPE_HEADINGS == 0 and len(x) > 0
+def test_shape_samples_with_heading_copies_slide_every_way_alike(boxes):
+    """With heading copies, whichever way the training pushes went, the shape experts see
+    horizontal slides of every heading, so on average they point nowhere."""
+    x, y = training_samples(boxes[0], 0.01, headings=8)["shape"]
+    assert len(x) == 8 * len(training_samples(boxes[0], 0.01)["shape"][0]) and len(x) > 0
     assert np.abs(y[:, 3:5].mean(axis=0)).max() < 1e-3 * np.abs(y[:, 3:5]).mean()
 
 
@@ -195,11 +195,10 @@ def test_a_bandwidth_search_scores_every_pair_on_held_out_pushes_and_keeps_the_b
 
 
 def test_the_ablation_switches_reach_the_experts(boxes):
-    plain = ExpertPredictor(prior_distance=np.inf, floor_distance=np.inf, shape_headings=1,
-                            shape_judges="all").fit(boxes[:4])
-    full = ExpertPredictor().fit(boxes[:4])
-    shape, full_shape = plain.experts_["shape"], full.experts_["shape"]
-    assert len(full_shape.Y_) == SHAPE_HEADINGS * len(shape.Y_)
+    plain = ExpertPredictor(prior_distance=np.inf, floor_distance=np.inf, shape_judges="all").fit(boxes[:4])
+    copied = ExpertPredictor(shape_headings=8).fit(boxes[:4])
+    shape, full_shape = plain.experts_["shape"], copied.experts_["shape"]
+    assert SHAPE_HEADINGS == 1 and len(full_shape.Y_) == 8 * len(shape.Y_)
     assert np.isinf(full_shape.y_bandwidth_).sum() == 3 and np.isfinite(shape.y_bandwidth_).all()
     assert all(np.isneginf(e.log_floor_) and np.isneginf(e.log_prior_count_) for e in plain.experts_.values())
     with pytest.raises(ValueError, match="shape_judges"):
