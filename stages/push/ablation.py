@@ -87,16 +87,25 @@ def ablation_table(errors: pd.DataFrame) -> pd.DataFrame:
 
 
 def plot_ablation(table: pd.DataFrame, path: Path) -> None:
-    """E_av^norm per variant with its 95 % interval, one panel per experiment."""
+    """Per experiment (a column of panels): E_av^norm per variant with its 95 % interval, and the
+    finger's and the ground's penetration, which the error alone does not show."""
     experiments = list(table["experiment"].unique())
-    figure, axes = plt.subplots(1, len(experiments), figsize=(5 * len(experiments), 3.6), squeeze=False)
-    for axis, experiment in zip(axes[0], experiments):
+    figure, axes = plt.subplots(2, len(experiments), figsize=(5 * len(experiments), 6.4), squeeze=False)
+    for column, experiment in enumerate(experiments):
         rows = table[table["experiment"] == experiment]
+        at = np.arange(len(rows))
+        error, depth = axes[0, column], axes[1, column]
         colors = ["tab:green" if v == FULL else "tab:gray" for v in rows["variant"]]
-        axis.barh(rows["variant"], rows["E_av_norm"], xerr=rows["E_av_norm_ci95"], color=colors, capsize=3)
-        axis.axvline(1.0, color="k", lw=0.8, ls=":")
-        axis.invert_yaxis()
-        axis.set_xlabel("E_av^norm (1: standing still)")
-        axis.set_title(f"{experiment}: ablation")
-        axis.grid(axis="x", alpha=0.3)
+        error.barh(at, rows["E_av_norm"], xerr=rows["E_av_norm_ci95"], color=colors, capsize=3)
+        error.axvline(1.0, color="k", lw=0.8, ls=":")
+        error.set_xlabel("E_av^norm (1: standing still)")
+        error.set_title(f"{experiment}: ablation")
+        depth.barh(at - 0.2, rows["finger_penetration"], height=0.4, color="tab:red", label="finger in object")
+        depth.barh(at + 0.2, rows["ground_penetration"], height=0.4, color="tab:brown", label="object in table")
+        depth.set_xlabel("penetration, mean per push (mm·steps)")
+        depth.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, frameon=False)
+        for axis in (error, depth):
+            axis.set_yticks(at, rows["variant"])
+            axis.invert_yaxis()
+            axis.grid(axis="x", alpha=0.3)
     save_figure(figure, path)

@@ -5,7 +5,8 @@ import pandas as pd
 import pytest
 
 from stages.common.intervals import half_width, paired_difference
-from stages.push.ablation import VARIANTS, ablation_table, predict_variant
+from stages.common.parquet_io import read_table, write_table
+from stages.push.ablation import VARIANTS, ablation_table, predict_variant, summarise_ablation
 
 
 def errors(variant: str, values, experiment: str = "exp1") -> pd.DataFrame:
@@ -44,3 +45,19 @@ def test_the_interval_of_a_difference_is_the_t_interval_of_the_differences():
 def test_an_unknown_variant_is_named(tmp_path):
     with pytest.raises(ValueError, match="unknown variant 'nothing'"):
         predict_variant(tmp_path, {}, variant="nothing", experiment="exp1")
+
+
+def test_the_stage_labels_each_part_by_its_variant_and_draws_the_figure(tmp_path):
+    parts = []
+    for variant, values in (("full", [0.3, 0.4, 0.5]), ("no_prior", [0.6, 0.7, 0.9])):
+        frame = errors(variant, values).drop(columns="variant").assign(
+            fold=0, E_av=0.01, E_f=0.02, violations=0, finger_violations=0, ground_violations=0)
+        parts.append(tmp_path / f"errors-{variant}.parquet")
+        write_table(frame, parts[-1], "prediction_errors")
+    summary = summarise_ablation(tmp_path, {"errors": parts}, variants=["full", "no_prior"])
+    assert summary == {"E_av_norm[exp1/full]": 0.4, "E_av_norm[exp1/no_prior]": 0.7333}
+    table = read_table(tmp_path / "tables" / "push_ablation.parquet", "push_ablation").set_index("variant")
+    assert table.loc["no_prior", "vs_full"] == pytest.approx(1 / 3)
+    assert (tmp_path / "figures" / "ablation.png").is_file()
+    with pytest.raises(ValueError, match="2 error parts for 1 variants"):
+        summarise_ablation(tmp_path, {"errors": parts}, variants=["full"])
