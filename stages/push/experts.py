@@ -41,8 +41,8 @@ OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "sh
 SHAPE_JUDGES = {"tilt": SHAPE_MOTION_BANDWIDTH, "all": MOTION_BANDWIDTH}  # what the shape experts judge
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
 # Copies of each shape-expert sample, its motion turned about the up axis in equal steps; 1: none.
-# `push-ablation` measured the copies (8, every 45°): no change in E_av^norm on exp 1 or exp 3,
-# and about three times the ground penetration, so the pushes keep their own headings.
+# None by default: in `push-ablation` the copies did not lower the error and let the object sink
+# deeper into the table.
 SHAPE_HEADINGS = 1
 BANDWIDTH_SCALES = (0.5, 1.0, 2.0)  # factors of the start bandwidths a search tries, outcome and conditioning
 
