@@ -14,8 +14,10 @@ LEVEL = 0.95
 
 
 def half_width(values, level: float = LEVEL) -> float:
-    """Half the width of the Student-t interval of the mean of `values`; NaN for fewer than 2."""
+    """Half the width of the Student-t interval of the mean of `values`, leaving out NaNs (as
+    pandas' means do: a push too short to normalise by); NaN for fewer than 2."""
     values = np.asarray(values, dtype=np.float64)
+    values = values[~np.isnan(values)]
     if len(values) < 2:
         return float("nan")
     return float(stats.t.ppf(0.5 + level / 2, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values)))

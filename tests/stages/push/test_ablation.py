@@ -39,7 +39,7 @@ def test_the_interval_of_a_difference_is_the_t_interval_of_the_differences():
     paired = paired_difference(a, b)
     assert paired["difference"] == pytest.approx(0.5)
     assert paired["high"] - paired["difference"] == pytest.approx(half_width(a - b))
-    assert np.isnan(half_width([1.0]))
+    assert np.isnan(half_width([1.0])) and half_width([1.0, np.nan, 3.0]) == pytest.approx(half_width([1.0, 3.0]))
 
 
 def test_an_unknown_variant_is_named(tmp_path):
