@@ -790,6 +790,20 @@ SELF_EXTEND_TRANSFER = table(
     ],
 )
 
+SELF_EXTEND_SEPARATION = table(
+    "self_extend_separation",
+    "push-self-extend: per held-out push of a new object, its novelty score under the object's oracle and under "
+    "every library module: whether the object's own module would predict it better than any known one.",
+    [
+        field("object", pa.string(), "", "the new object"),
+        field("trial", pa.int32(), "", "trial id of the held-out push"),
+        field("module", pa.string(), "", "'oracle' or the library module's name"),
+        field("score", pa.float64(), "1",
+              "the push's novelty score under the module, −log E_av^norm up to its steady horizon "
+              "(`stages.push.novelty`; NaN where the object moves too little to score)"),
+    ],
+)
+
 SELF_EXTEND_RESULTS = table(
     "self_extend_results",
     "push-self-extend: per push of the sequence, the true object, the module identified, whether one was created, "
@@ -816,6 +830,19 @@ SELF_EXTEND_SUMMARY = table(
         field("closest_known", pa.string(), "", "the library module, other than its own, that predicts it best"),
         field("E_av_norm_closest_known", pa.float64(), "1",
               "its mean E_av^norm: near the oracle's, the object moves like a known one"),
+        field("oracle_score", pa.float64(), "1",
+              "new objects: the oracle's mean novelty score on the object's held-out pushes (NaN for known ones)"),
+        field("best_known", pa.string(), "", "new objects: the library module of the highest mean score on them"),
+        field("best_known_score", pa.float64(), "1", "that mean score"),
+        field("known_spread", pa.float64(), "1",
+              "the spread of one push's score of a known object under its own module, pooled over the known objects "
+              "(the calibration's)"),
+        field("separable", pa.bool_(), "",
+              "new objects: the oracle's mean score exceeds every library module's by more than `known_spread`"),
+        field("miss", pa.bool_(), "", "a separable new object for which no module was created"),
+        field("false_creations", pa.int32(), "1",
+              "modules created for a known object, for a new object that is not separable, or beyond the first "
+              "for a separable one"),
     ],
 )
 

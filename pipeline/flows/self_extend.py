@@ -107,5 +107,7 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
     ctx.run("self-extend-summary", summarise, {},
             {"learner": [learned["parts/learner.parquet"]],
              "baselines": [path for output in based for key, path in output.items() if "/baselines-" in key],
-             "transfer": [path for output in based for key, path in output.items() if "/transfer-" in key]})
+             "transfer": [path for output in based for key, path in output.items() if "/transfer-" in key],
+             "separation": [path for output in based for key, path in output.items() if "/separation-" in key],
+             **contexts})
 

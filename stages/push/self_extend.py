@@ -30,7 +30,8 @@ from stages.push.contexts import (POOLED, Calibration, ResidualDensity, closest_
 from stages.push.learner import SelfExtendingLearner
 from stages.push.library_stages import object_of, trials_of
 from stages.push.modules import Module, load_library, save_library, train_module, transferred_module
-from stages.push.novelty import context_thresholds, push_score, steady_horizon, visit_thresholds
+from stages.push.novelty import (context_thresholds, predicted_score, push_score, steady_horizon,
+                                 visit_thresholds)
 from stages.push.simulate import SAMPLE_HZ
 from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact
@@ -214,7 +215,9 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
     their held-out pushes: whether a module of this object, as young as the learner's, predicts
     its own object better than another new one. Where it does not, no test of how well it
     predicts a visit can tell that object from its own, and the learner refines it with the
-    other object instead of adding a module."""
+    other object instead of adding a module. And with `curve_pushes`, each held-out push's
+    novelty score under the oracle and under every library module (`separation_scores`),
+    `parts/separation-OBJECT.parquet`: whether a module should have been created for it."""
     oracle: Module = joblib.load(inputs["oracle"][0])
     library = load_library(inputs["library"][0].parent)
     library = [m for m in library if m.name != object]  # what a new object's module could transfer from
@@ -269,9 +272,25 @@ def baselines(out_dir: Path, inputs: dict, *, object: str, visits: list[list[int
                               else np.nan,
                               "transfer_from": models["transfer"].sources[0] if name == "transfer" else ""})
     write_table(pd.DataFrame(curve), out_dir / "parts" / f"transfer-{object}.parquet", "self_extend_transfer")
+    separation = separation_scores(object, oracle, library, held_out[object], judge.finger_radius)
+    write_table(separation, out_dir / "parts" / f"separation-{object}.parquet", "self_extend_separation")
     return {"pushes": len(rows), **{f"{r['model']}@{r['pushes_seen']}" + ("" if r["judged"] == object
                                                                           else f" on {r['judged']}"):
                                     round(r["E_av_norm_mean"], 3) for r in curve if r["model"] != "oracle"}}
+
+
+def separation_scores(object: str, oracle: Module, library: list[Module], trials: list[PushTrial],
+                      finger_radius: float) -> pd.DataFrame:
+    """Each push's novelty score (`novelty.push_score`, the measure the learner creates modules by)
+    under the object's oracle and under every library module: whether the object's own module
+    would predict its pushes better than a known one, which is what a created module is for."""
+    rows = []
+    for trial in trials:
+        horizon = steady_horizon(trial, window_contact(trial, finger_radius))
+        rows.extend({"object": object, "trial": trial.trial, "module": name,
+                     "score": predicted_score(module.predictor, trial, horizon)}
+                    for name, module in [("oracle", oracle), *((m.name, m) for m in library)])
+    return pd.DataFrame(rows, columns=["object", "trial", "module", "score"])
 
 
 def trajectory_error(module: Module, trial: PushTrial, n_points: int, seed: int) -> float:

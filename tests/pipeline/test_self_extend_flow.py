@@ -84,6 +84,23 @@ def test_transfer_and_scratch_are_judged_on_held_out_pushes_of_the_new_object(ru
     assert sorted(held_out) == ["small_box", "wedge"]
 
 
+def test_creations_are_judged_by_the_new_objects_held_out_scores(run):
+    separation = table(run, "self_extend_separation")
+    assert separation["object"].eq("wedge").all()  # the held-out push of the new object met in the sequence
+    assert sorted(separation["module"]) == ["box", "oracle", "polyflap"]
+    summary = table(run, "self_extend_summary").set_index("object")
+    contexts = json.loads((run / "models" / "contexts.json").read_text())
+    assert np.allclose(summary["known_spread"], contexts["spread"][0])
+    wedge = summary.loc["wedge"]
+    scores = separation.set_index("module")["score"]
+    if scores.notna().all():
+        assert wedge["best_known"] == scores.drop("oracle").idxmax()
+        assert wedge["separable"] == (scores["oracle"] - scores.drop("oracle").max() > wedge["known_spread"])
+    assert wedge["miss"] == (wedge["separable"] and wedge["modules_created"] == 0)
+    box = summary.loc["box"]
+    assert not box["separable"] and not box["miss"] and box["false_creations"] == box["modules_created"]
+
+
 def test_calibration_is_chosen_on_the_validation_pushes(run):
     validation = table(run, "self_extend_validation")
     assert sorted(validation["object"]) == ["box", "box", "polyflap", "polyflap"]

@@ -20,6 +20,8 @@ from stages.push.modules import load_library, save_library, train_module, transf
 from stages.push.novelty import (context_thresholds, pooled_spread, predicted_score, push_score, steady_horizon,
                                  visit_thresholds, window_tumble)
 from stages.push.objects import load_object
+from stages.push.self_extend import separation_scores
+from stages.push.self_extend_summary import creation_outcome
 from stages.push.trials import PushTrial
 from stages.push.windows import WINDOW_STEPS, window_contact, window_residuals, window_starts
 
@@ -472,3 +474,26 @@ def test_a_short_push_stops_after_its_first_window_reaching_the_object(pushes):
     away = PushTrial(trial.trial, BOX, trial.T_world_object, trial.finger - [0.0, 0.5, 0.0], trial.T_world_object_true)
     kept, entry = shortened(away, push, 0.01)
     assert kept is away and entry is push  # a push that never reaches the object stays whole
+
+def test_a_new_context_its_own_module_predicts_better_than_the_library_is_separable(library, calibration, pushes):
+    oracle = train_module("veers", pushes["veers"][:4])
+    scores = separation_scores("veers", oracle, library, pushes["veers"][6:9], 0.01)
+    assert sorted(set(scores["module"])) == ["oracle", "slides", "turns"] and len(scores) == 9
+    outcome = creation_outcome(scores, known=False, created=0, spread=calibration.spread[0])
+    assert outcome["oracle_score"] > outcome["best_known_score"] + calibration.spread[0]
+    assert outcome["separable"] and outcome["miss"] and outcome["false_creations"] == 0
+
+
+def test_creations_count_as_false_for_known_or_inseparable_objects_and_beyond_the_first():
+    scores = pd.DataFrame({"module": ["oracle", "box", "oracle", "box"], "score": [2.0, 1.0, 2.2, 1.2]})
+    gap = 1.0  # the oracle's mean 2.1 against the box module's 1.1
+    assert creation_outcome(scores, known=False, created=1, spread=gap - 0.1) == {
+        "oracle_score": 2.1, "best_known": "box", "best_known_score": 1.1, "known_spread": gap - 0.1,
+        "separable": True, "miss": False, "false_creations": 0}
+    assert creation_outcome(scores, known=False, created=3, spread=gap - 0.1)["false_creations"] == 2
+    inseparable = creation_outcome(scores, known=False, created=1, spread=gap + 0.1)
+    assert not inseparable["separable"] and not inseparable["miss"] and inseparable["false_creations"] == 1
+    known = creation_outcome(scores.iloc[:0], known=True, created=2, spread=0.5)
+    assert not known["separable"] and known["false_creations"] == 2 and np.isnan(known["oracle_score"])
+    unscored = scores.assign(score=np.nan)  # an object too little moved to score is not shown separable
+    assert not creation_outcome(unscored, known=False, created=0, spread=0.5)["miss"]
