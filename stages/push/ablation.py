@@ -30,6 +30,7 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "global+contact": ("multi_expert", {"experts": ("global", "local")}),
     FULL: ("multi_expert", {}),
     "no_prior": ("multi_expert", {"prior_distance": np.inf}),
+    "wide_prior": ("multi_expert", {"prior_width": 10.0}),
     "no_floor": ("multi_expert", {"floor_distance": np.inf}),
     "neighbours_128": ("multi_expert", {"n_neighbours": 128}),
     "heading_copies": ("multi_expert", {"shape_headings": 8}),

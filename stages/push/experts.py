@@ -109,6 +109,7 @@ class ExpertPredictor(PushPredictor):
         popsize, maxiter: differential evolution's population (per dimension) and generations.
         prior_distance: each expert's prior pseudo-count (`ConditionalKDE`): how far its nearest
             training situation may be, in bandwidths, before it defers to the others; np.inf: none.
+        prior_width: the prior's spread, a multiple of the training outcomes' (`ConditionalKDE`).
         floor_distance: each expert's density floor (`ConditionalKDE`), in bandwidths; np.inf: none.
         shape_headings: copies of each shape-expert sample turned about the up axis
             (`turned_about`); 1, the default, keeps the pushes' own headings.
@@ -127,12 +128,13 @@ class ExpertPredictor(PushPredictor):
     """
 
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
-                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, floor_distance: float = 8.0,
-                 shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt", bandwidth_scales=(),
+                 maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, prior_width: float = 1.0,
+                 floor_distance: float = 8.0, shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt", bandwidth_scales=(),
                  tuning_samples: int = 6000, finger_radius: float = 0.01, random_state=0):
         self.experts = experts
         self.n_neighbours = n_neighbours
         self.prior_distance = prior_distance
+        self.prior_width = prior_width
         self.floor_distance = floor_distance
         self.shape_headings = shape_headings
         self.shape_judges = shape_judges
@@ -169,7 +171,7 @@ class ExpertPredictor(PushPredictor):
                 continue
             expert = ConditionalKDE(x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=outcome_bandwidths[name],
                                     n_neighbours=self.n_neighbours, prior_distance=self.prior_distance,
-                                    floor_distance=self.floor_distance)
+                                    prior_width=self.prior_width, floor_distance=self.floor_distance)
             if self.bandwidth_scales and len(np.unique(groups)) >= 2:
                 scores = select_bandwidths(expert, *evenly(self.tuning_samples, X, Y, groups), self.bandwidth_scales)
                 best = max(scores, key=lambda row: row["log_likelihood"])

@@ -23,7 +23,9 @@ away) answers as confidently as on familiar ground and out-votes the experts tha
 know (the local contact expert, whose neighbours are a fraction of a bandwidth away).
 With the prior, an unsupported expert falls back to "objects move like this in
 general", which is what lets the local experts generalise to new pushes and shapes
-as the product of experts intends. Only the ``n_neighbours``
+as the product of experts intends. Centred on no motion, it also pulls the product towards
+rest wherever it is all that is left of an expert; a wider prior lets the object move further
+per step, but its open-loop predictions drift further (`push-ablation`'s `wide_prior`). Only the ``n_neighbours``
 training points nearest to ``x`` in bandwidth-scaled conditioning space carry
 weight: with a hundred thousand kernels the far ones contribute little at useful
 bandwidths, and dropping them makes the cost independent of the training-set size. A step conditions each
@@ -175,6 +177,8 @@ class ConditionalKDE(BaseEstimator):
             training point this many bandwidths from the query, ``exp(-d²/2)``: a query
             with support like that gets half its density from the prior, one with a
             neighbour within a bandwidth almost none. ``np.inf`` disables the prior.
+        prior_width: the prior's standard deviation as a multiple of the training outcomes'
+            root-mean-square spread.
     """
 
     def __init__(
@@ -185,6 +189,7 @@ class ConditionalKDE(BaseEstimator):
         angle_dims: tuple[int, ...] = (0, 1, 2),
         floor_distance: float = 8.0,
         prior_distance: float = 3.0,
+        prior_width: float = 1.0,
     ):
         self.x_bandwidth = x_bandwidth
         self.y_bandwidth = y_bandwidth
@@ -192,6 +197,7 @@ class ConditionalKDE(BaseEstimator):
         self.angle_dims = angle_dims
         self.floor_distance = floor_distance
         self.prior_distance = prior_distance
+        self.prior_width = prior_width
 
     def fit(self, X_cond: ArrayLike, Y: ArrayLike) -> ConditionalKDE:
         """Stores the training pairs and indexes their scaled conditioning vectors.
@@ -216,10 +222,13 @@ class ConditionalKDE(BaseEstimator):
         judged = np.isfinite(self.y_bandwidth_)
         self.log_norm_ = -np.sum(np.log(self.y_bandwidth_[judged])) - 0.5 * judged.sum() * np.log(_TWO_PI)
         self.log_floor_ = self.log_norm_ - 0.5 * self.floor_distance**2
-        # The prior: no motion, with the root-mean-square spread of all outcomes (never narrower
-        # than one kernel). Not their mean, which carries the training pushes' direction.
+        # The prior: no motion, with `prior_width` times the root-mean-square spread of all
+        # outcomes (never narrower than one kernel). Not their mean, which carries the training
+        # pushes' direction.
+        if not self.prior_width > 0:
+            raise ValueError(f"prior_width must be positive, got {self.prior_width}")
         self.prior_mean_ = np.zeros(Y.shape[1])
-        prior_sd = np.maximum(np.sqrt(np.mean(Y**2, axis=0)), self.y_bandwidth_)
+        prior_sd = np.maximum(self.prior_width * np.sqrt(np.mean(Y**2, axis=0)), self.y_bandwidth_)
         self.prior_half_precision_ = 0.5 / prior_sd**2
         self.prior_log_norm_ = -np.sum(np.log(prior_sd[judged])) - 0.5 * judged.sum() * np.log(_TWO_PI)
         self.log_prior_count_ = -0.5 * self.prior_distance**2

@@ -83,7 +83,7 @@ def test_fewer_neighbours_changes_the_density():
 # --- known densities ---------------------------------------------------------
 
 
-def bimodal_kde():
+def bimodal_kde(**params):
     """The yaw of the outcome is +0.3 rad for x > 0 and -0.3 rad for x < 0."""
     rng = np.random.default_rng(7)
     X = rng.uniform(-1, 1, size=(2000, 1))
@@ -91,7 +91,7 @@ def bimodal_kde():
     Y[:, 2] = np.where(X[:, 0] > 0, 0.3, -0.3) + rng.normal(0, 0.02, 2000)
     Y[:, 3] = 0.01 * X[:, 0] + rng.normal(0, 0.001, 2000)
     bandwidth = [0.02, 0.02, 0.02, 0.001, 0.001, 0.001]
-    return ConditionalKDE(x_bandwidth=0.05, y_bandwidth=bandwidth, n_neighbours=32).fit(X, Y)
+    return ConditionalKDE(x_bandwidth=0.05, y_bandwidth=bandwidth, n_neighbours=32, **params).fit(X, Y)
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0])
@@ -108,19 +108,26 @@ def test_bimodal_conditional_has_the_right_mode_on_each_side(side):
     assert np.exp(conditioned.prior_log_weight) < 1e-3
 
 
-def test_a_query_far_from_every_training_point_gets_the_prior():
-    """An expert asked about a situation it never saw falls back to the spread of all outcomes."""
-    kde = bimodal_kde()
+@pytest.mark.parametrize("width", [1.0, 4.0])
+def test_a_query_far_from_every_training_point_gets_the_prior(width):
+    """An expert asked about a situation it never saw falls back to `prior_width` times the
+    spread of all outcomes."""
+    kde = bimodal_kde(prior_width=width)
     far = kde.condition(np.array([40.0]))  # the training data span [-1, 1]: ~800 bandwidths away
     assert np.exp(far.prior_log_weight) == pytest.approx(1.0)
     candidates = np.zeros((3, 6))
     candidates[:, 2] = [-0.3, 0.0, 0.3]
     Y = kde.Y_
-    sd = np.maximum(np.sqrt(np.mean(Y**2, axis=0)), kde.y_bandwidth_)
+    sd = np.maximum(width * np.sqrt(np.mean(Y**2, axis=0)), kde.y_bandwidth_)
     expected = [np.sum(-0.5 * (c / sd) ** 2 - np.log(sd * np.sqrt(2 * np.pi))) for c in candidates]
     np.testing.assert_allclose(kde.log_density(far, candidates), expected, rtol=1e-9)
     # Both modes alike: the prior does not know about the side.
     assert kde.log_density(far, candidates)[0] == pytest.approx(kde.log_density(far, candidates)[2])
+
+
+def test_prior_width_must_be_positive():
+    with pytest.raises(ValueError, match="prior_width"):
+        bimodal_kde(prior_width=0.0)
 
 
 def test_mode_is_the_densest_outcome_not_the_nearest_neighbour():
@@ -240,7 +247,7 @@ def test_sample_is_deterministic_with_a_seed():
 def test_sklearn_parameters_are_stored_unchanged():
     params = dict(
         x_bandwidth=[0.1, 0.2], y_bandwidth=0.5, n_neighbours=5, angle_dims=(2,), floor_distance=4.0,
-        prior_distance=2.0,
+        prior_distance=2.0, prior_width=3.0,
     )
     kde = ConditionalKDE(**params)
     assert kde.get_params() == params
