@@ -87,7 +87,8 @@ class RunContext:
         return Handle(call, named.submit(call, str(self.cache_root)))
 
     def wait(self, handles: list[Handle], label: str | None = None) -> list[dict[str, Path]]:
-        """Wait for stages, place their outputs in the run folder and record them in the manifest.
+        """Wait for stages in turn, place their outputs in the run folder and record each in the
+        manifest as it is placed, so that a run stopped in the middle lists what it finished.
 
         Returns:
             For each handle, its outputs as `{relative path: absolute path in the run folder}`.
@@ -96,8 +97,8 @@ class RunContext:
         with self._progress(label or handles[0].call.stage.split("[")[0], len(handles)) as bar:
             for index, handle in enumerate(handles):
                 results[index] = self._finish(handle)
+                self.write_manifest()
                 bar()
-        self.write_manifest()
         return results
 
     def run(self, stage: str, fn: Callable, params: dict[str, Any] | None = None,
