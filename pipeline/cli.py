@@ -59,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--runner", default="local", help="local | threads | dask | dask:ADDRESS (default local)")
     run.add_argument("--workers", type=int, default=2, help="workers for threads and dask (default 2)")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
+    existing = run.add_mutually_exclusive_group()
+    existing.add_argument("--resume", dest="existing", action="store_const", const="resume", default="new",
+                          help="continue the run in --out (same flow and config): finished stages are not redone")
+    existing.add_argument("--overwrite", dest="existing", action="store_const", const="overwrite",
+                          help="empty --out first (its recordings and tables are deleted)")
     run.set_defaults(handler=_run)
 
     report = verbs.add_parser("report", help="rebuild report.md from the tables of a run")
@@ -130,7 +135,7 @@ def _run(args) -> int:
     from pipeline.engine import run_flow
 
     out = run_flow(args.flow, config, args.out, args.from_dir, args.runner, args.workers,
-                   show_progress=not args.quiet)
+                   show_progress=not args.quiet, existing=args.existing)
     manifest = json.loads((out / "manifest.json").read_text())
     timings = manifest["timings"]
     print(f"{args.flow}: {timings['stages_run']} stages run, {timings['cache_hits']} cache hits, "

@@ -16,6 +16,7 @@ from typing import Any
 from pipeline import config as configlib
 from pipeline.flows import get_flow
 from pipeline.home import configure_prefect
+from pipeline.run_folder import prepare_run_folder
 
 configure_prefect()
 
@@ -49,12 +50,21 @@ def dexter_flow(flow_name: str, config: dict[str, Any], out: str | None = None, 
 
 
 def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, from_dir: Path | None = None,
-             runner: str = "local", workers: int = 2, show_progress: bool = True) -> Path:
-    """Run a flow on the chosen runner; returns the run folder."""
+             runner: str = "local", workers: int = 2, show_progress: bool = True, existing: str = "new") -> Path:
+    """Run a flow on the chosen runner; returns the run folder.
+
+    Args:
+        existing: what to do with a run folder that holds files (`pipeline.run_folder`): `new`
+            refuses it, `resume` continues a run of the same flow and config, `overwrite`
+            empties it first.
+    """
+    out = Path(out) if out else default_out_dir(flow_name)
+    resolved = configlib.to_dict(configlib.resolve_dict(get_flow(flow_name).config, config))
+    prepare_run_folder(out, flow_name, resolved, existing, from_dir)
     task_runner = make_task_runner(runner, workers)
     with _one_server_for_local_workers(runner):
         result = dexter_flow.with_options(task_runner=task_runner)(
-            flow_name, config, str(out) if out else None, str(from_dir) if from_dir else None, runner,
+            flow_name, config, str(out), str(from_dir) if from_dir else None, runner,
             show_progress)
     return Path(result)
 

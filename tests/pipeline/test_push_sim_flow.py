@@ -74,7 +74,7 @@ def test_killed_run_resumes_without_redoing_finished_batches(tmp_path):
     finished = len(set(done_markers()) - before)
     assert 1 <= finished < 6, "the run should have been killed midway"
 
-    run_flow("push-sim", push_sim_config(*overrides), out, show_progress=False)
+    run_flow("push-sim", push_sim_config(*overrides), out, show_progress=False, existing="resume")
     stages = json.loads((out / "manifest.json").read_text())["stages"]
     simulated = {name: stage for name, stage in stages.items() if name.startswith("simulate")}
     assert len(simulated) == 6
