@@ -34,7 +34,7 @@ def default_out_dir(flow_name: str) -> Path:
 
 @flow(name="dexter", flow_run_name="{flow_name}", validate_parameters=False, log_prints=False)
 def dexter_flow(flow_name: str, config: dict[str, Any], out: str | None = None, from_dir: str | None = None,
-                runner: str = "local", show_progress: bool = True) -> str:
+                runner: str = "local", show_progress: bool = True, verify_cache: bool = False) -> str:
     """Run the Dexter flow `flow_name` with a resolved config; returns the run folder."""
     from pipeline.report import write_report
 
@@ -42,7 +42,7 @@ def dexter_flow(flow_name: str, config: dict[str, Any], out: str | None = None, 
     typed = configlib.resolve_dict(spec.config, config)
     out_dir = Path(out) if out else default_out_dir(flow_name)
     ctx = RunContext(flow_name, out_dir, configlib.to_dict(typed), runner,
-                     Path(from_dir).resolve() if from_dir else None, show_progress)
+                     Path(from_dir).resolve() if from_dir else None, show_progress, verify_cache)
     spec.load_body()(ctx, typed)
     ctx.write_manifest()
     write_report(ctx.out)
@@ -50,13 +50,16 @@ def dexter_flow(flow_name: str, config: dict[str, Any], out: str | None = None, 
 
 
 def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, from_dir: Path | None = None,
-             runner: str = "local", workers: int = 2, show_progress: bool = True, existing: str = "new") -> Path:
+             runner: str = "local", workers: int = 2, show_progress: bool = True, existing: str = "new",
+             verify_cache: bool = False) -> Path:
     """Run a flow on the chosen runner; returns the run folder.
 
     Args:
         existing: what to do with a run folder that holds files (`pipeline.run_folder`): `new`
             refuses it, `resume` continues a run of the same flow and config, `overwrite`
             empties it first.
+        verify_cache: re-read every cached output and check its digest before using it (by
+            default only its size is checked).
     """
     out = Path(out) if out else default_out_dir(flow_name)
     resolved = configlib.to_dict(configlib.resolve_dict(get_flow(flow_name).config, config))
@@ -65,7 +68,7 @@ def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, fr
     with _one_server_for_local_workers(runner):
         result = dexter_flow.with_options(task_runner=task_runner)(
             flow_name, config, str(out), str(from_dir) if from_dir else None, runner,
-            show_progress)
+            show_progress, verify_cache)
     return Path(result)
 
 

@@ -50,12 +50,14 @@ class RunContext:
     """Everything a flow body needs: the run folder, the digests of known files, the manifest."""
 
     def __init__(self, flow: str, out_dir: Path, config: dict[str, Any], runner: str,
-                 from_dir: Path | None = None, show_progress: bool = True):
+                 from_dir: Path | None = None, show_progress: bool = True, verify_cache: bool = False):
         self.flow = flow
         self.out = Path(out_dir).resolve()
         self.from_dir = from_dir
         self.cache_root = cache_dir()
         self.show_progress = show_progress
+        self.verify_cache = verify_cache
+        stagelib.sweep_partials(self.cache_root)
         self.digests: dict[str, str] = {}
         for folder in RUN_FOLDERS:
             (self.out / folder).mkdir(parents=True, exist_ok=True)
@@ -110,8 +112,10 @@ class RunContext:
         state = handle.future.wait() or handle.future.state
         result = handle.future.result()
         cached = state.name == "Cached" or result.get("reused", False)
-        if not stagelib.outputs_present(self.cache_root, handle.call, result):
-            # The cache folder was cleaned while Prefect kept the result: compute again.
+        if not stagelib.outputs_intact(self.cache_root, handle.call, result, self.verify_cache):
+            # The cache folder was cleaned while Prefect kept the result, or a file was damaged in
+            # place (a run file is its cache object): compute again.
+            stagelib.discard(self.cache_root, handle.call)
             retry = stage_task.with_options(name=handle.call.stage, refresh_cache=True)
             result = retry.submit(handle.call, str(self.cache_root)).result()
             cached = False

@@ -10,6 +10,9 @@ the canonical JSON of its parameters and the content digests of its input files 
 paths). Prefect caches the task's result under that key; the files themselves go to
 `<cache>/<stage>/<key>/`, written to a temporary folder and renamed when complete, so an interrupted
 stage leaves nothing half-written, and a run folder anywhere can be filled from the cache by links.
+Since a run file and its cache object are one file, a run file damaged in place damages the cache:
+a hit is served only if every file still has its recorded size (and, when asked, its digest), and
+is computed again otherwise.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import importlib
 import json
 import os
 import shutil
+import socket
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +40,9 @@ class StageCall:
     params: dict[str, Any]
     inputs: dict[str, list[str]]
     key: str
+
+
+PARTIAL = ".partial-"  # a stage's scratch folder: KEY.partial-HOST-PID
 
 
 def function_path(fn: Callable) -> str:
@@ -94,7 +101,7 @@ def execute(call: StageCall, cache_root: str) -> dict[str, Any]:
     done_marker = final / ".complete.json"
     if done_marker.is_file():  # outputs survived while Prefect's result did not (e.g. a killed run)
         return {**json.loads(done_marker.read_text()), "reused": True}
-    scratch = final.with_name(f"{call.key}.partial-{os.getpid()}")
+    scratch = final.with_name(f"{call.key}{PARTIAL}{socket.gethostname()}-{os.getpid()}")
     shutil.rmtree(scratch, ignore_errors=True)
     scratch.mkdir(parents=True)
     module_name, _, qualname = call.function.partition(":")
@@ -106,12 +113,13 @@ def execute(call: StageCall, cache_root: str) -> dict[str, Any]:
     except BaseException:
         shutil.rmtree(scratch, ignore_errors=True)
         raise
-    files = {}
+    files, sizes = {}, {}
     for path in sorted(scratch.rglob("*")):
         if path.is_file():
             files[str(path.relative_to(scratch))] = file_digest(path)
+            sizes[str(path.relative_to(scratch))] = path.stat().st_size
             path.chmod(0o444)  # cache objects are shared by links: nobody edits them in place
-    result = {"key": call.key, "files": files, "summary": summary,
+    result = {"key": call.key, "files": files, "sizes": sizes, "summary": summary,
               "seconds": round(time.perf_counter() - started, 4)}
     (scratch / ".complete.json").write_text(json.dumps(result, sort_keys=True))
     try:
@@ -121,10 +129,52 @@ def execute(call: StageCall, cache_root: str) -> dict[str, Any]:
     return result
 
 
-def outputs_present(cache_root: Path, call: StageCall, result: dict[str, Any]) -> bool:
-    """True when every file of a cached result is still in the cache folder."""
+def outputs_intact(cache_root: Path, call: StageCall, result: dict[str, Any], verify: bool = False) -> bool:
+    """True when every file of a cached result is still in the cache folder with its recorded
+    size, and with `verify` its recorded digest (a full read of every file)."""
     folder = object_dir(cache_root, call)
-    return all((folder / rel).is_file() for rel in result["files"])
+    sizes = result.get("sizes", {})
+    for rel, digest in result["files"].items():
+        path = folder / rel
+        if not path.is_file() or (rel in sizes and path.stat().st_size != sizes[rel]):
+            return False
+        if verify and file_digest(path) != digest:
+            return False
+    return True
+
+
+def discard(cache_root: Path, call: StageCall) -> None:
+    """Remove a stage's cache object (a damaged one), so that the stage is computed again."""
+    folder = object_dir(cache_root, call)
+    doomed = folder.with_name(f"{call.key}.discarded-{os.getpid()}")
+    try:
+        os.replace(folder, doomed)
+    except FileNotFoundError:
+        return
+    shutil.rmtree(doomed, ignore_errors=True)
+
+
+def sweep_partials(cache_root: Path) -> int:
+    """Remove the scratch folders of stages whose process on this host has died (killed runs);
+    returns how many. Another host's, and a live process's, are left alone."""
+    prefix = f"{PARTIAL}{socket.gethostname()}-"
+    swept = 0
+    for scratch in Path(cache_root).glob(f"*/*{prefix}*"):
+        pid = scratch.name.rpartition("-")[2]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(scratch, ignore_errors=True)
+            swept += 1
+    return swept
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def materialise(cache_root: Path, call: StageCall, result: dict[str, Any], run_dir: Path) -> list[Path]:

@@ -3,6 +3,7 @@
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -16,6 +17,7 @@ from pipeline.cli import main
 from pipeline.configs import PushSimConfig
 from pipeline.engine import run_flow
 from pipeline.home import cache_dir
+from pipeline.stage import PARTIAL, sweep_partials
 from schemas.channels import CHANNELS, PUSH_OPTIONAL_TOPICS, PUSH_REQUIRED_TOPICS
 
 TINY_CAMERA = ["camera.enabled=true", "camera.width=80", "camera.height=60", "camera.focal_px=70.0", "camera.fps=15"]
@@ -80,3 +82,38 @@ def test_killed_run_resumes_without_redoing_finished_batches(tmp_path):
     assert len(simulated) == 6
     assert sum(stage["cache_hit"] for stage in simulated.values()) == finished
     assert stages["extract"]["summary"]["trials"] == 6
+
+
+def test_a_run_file_damaged_in_place_is_computed_again_not_served_from_the_cache(tmp_path):
+    overrides = ["trials=1", "batch_size=1", "seed=21"]
+    first = run_flow("push-sim", push_sim_config(*overrides), tmp_path / "first", show_progress=False)
+    table, episode = first / "tables" / "trials.parquet", next((first / "episodes").glob("*.mcap"))
+    intact_table, intact_episode = table.read_bytes(), episode.read_bytes()
+    table.chmod(0o644)  # a run file is its cache object: damaging it damages the cache
+    with open(table, "r+b") as handle:
+        handle.truncate(len(intact_table) // 2)
+    again = run_flow("push-sim", push_sim_config(*overrides), tmp_path / "again", show_progress=False)
+    assert (again / "tables" / "trials.parquet").read_bytes() == intact_table
+    stages = json.loads((again / "manifest.json").read_text())["stages"]
+    assert not stages["extract"]["cache_hit"] and stages["simulate[0]"]["cache_hit"]
+    episode.chmod(0o644)  # a flipped byte keeps the size: only a check of digests finds it
+    with open(episode, "r+b") as handle:
+        handle.seek(len(intact_episode) // 2)
+        handle.write(bytes([intact_episode[len(intact_episode) // 2] ^ 0xFF]))
+    verified = run_flow("push-sim", push_sim_config(*overrides), tmp_path / "verified", show_progress=False,
+                        verify_cache=True)
+    assert next((verified / "episodes").glob("*.mcap")).read_bytes() == intact_episode
+    assert not json.loads((verified / "manifest.json").read_text())["stages"]["simulate[0]"]["cache_hit"]
+
+
+def test_scratch_folders_of_dead_processes_are_swept(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    host = socket.gethostname()
+    stale = tmp_path / "simulate" / f"abc{PARTIAL}{host}-{dead.pid}"
+    live = tmp_path / "simulate" / f"def{PARTIAL}{host}-{os.getpid()}"
+    remote = tmp_path / "simulate" / f"ghi{PARTIAL}elsewhere-{dead.pid}"
+    for folder in (stale, live, remote):
+        folder.mkdir(parents=True)
+    assert sweep_partials(tmp_path) == 1
+    assert not stale.exists() and live.is_dir() and remote.is_dir()
