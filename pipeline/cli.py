@@ -59,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--runner", default="local", help="local | threads | dask | dask:ADDRESS (default local)")
     run.add_argument("--workers", type=int, default=2, help="workers for threads and dask (default 2)")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
+    run.add_argument("--verbose", action="store_true",
+                     help="Prefect's log on the console too (it is always kept in the run's logs/prefect.log)")
     run.add_argument("--verify-cache", action="store_true",
                      help="re-read cached outputs and check their digests before use (default: sizes only)")
     existing = run.add_mutually_exclusive_group()
@@ -137,7 +139,8 @@ def _run(args) -> int:
     from pipeline.engine import run_flow
 
     out = run_flow(args.flow, config, args.out, args.from_dir, args.runner, args.workers,
-                   show_progress=not args.quiet, existing=args.existing, verify_cache=args.verify_cache)
+                   show_progress=not args.quiet, existing=args.existing, verify_cache=args.verify_cache,
+                   verbose=args.verbose)
     manifest = json.loads((out / "manifest.json").read_text())
     timings = manifest["timings"]
     print(f"{args.flow}: {timings['stages_run']} stages run, {timings['cache_hits']} cache hits, "

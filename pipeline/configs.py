@@ -394,7 +394,9 @@ class GraspSimConfig:
     over `scales`; `strategies` empty means the papers' strategies for each object (the
     cylinder and the bottles from the top and the side, the box by the box strategy, the rest
     spherical). Each object's and strategy's grasps are split into `shards` stages that fan out
-    over the runner; `max_attempts` bounds the tries per object and strategy when one class is rare.
+    over the runner; `max_attempts` bounds the tries per object and strategy when one class is rare,
+    and a run stops with an error naming the object when `give_up_attempts` of them have not given
+    one grasp of a class (a hand that cannot hold the object, or cannot fail to).
     """
 
     seed: int = 0
@@ -404,6 +406,7 @@ class GraspSimConfig:
     per_class: int = 50
     shards: int = 2
     max_attempts: int = 1000
+    give_up_attempts: int = 100
     rerun_grasps: int = 2  # stable and as many unstable grasps shown per object and strategy
     world: GraspWorldParams = field(default_factory=GraspWorldParams)
     tactile: TactileParams = field(default_factory=TactileParams)
@@ -437,7 +440,7 @@ class GraspSimConfig:
                              field="shake.stable_level")
         if not self.scales or min(self.scales) <= 0:
             raise InputError("needs positive scales", source="config", field="scales")
-        for key in ("per_class", "shards"):
+        for key in ("per_class", "shards", "give_up_attempts"):
             if getattr(self, key) < 1:
                 raise InputError("must be at least 1", source="config", field=key)
         if self.max_attempts < 2 * self.per_class:

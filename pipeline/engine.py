@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import logging
 import os
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,7 @@ def dexter_flow(flow_name: str, config: dict[str, Any], out: str | None = None, 
 
 def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, from_dir: Path | None = None,
              runner: str = "local", workers: int = 2, show_progress: bool = True, existing: str = "new",
-             verify_cache: bool = False) -> Path:
+             verify_cache: bool = False, verbose: bool = False) -> Path:
     """Run a flow on the chosen runner; returns the run folder.
 
     Args:
@@ -60,16 +61,58 @@ def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, fr
             empties it first.
         verify_cache: re-read every cached output and check its digest before using it (by
             default only its size is checked).
+        verbose: show Prefect's log on the console too; it is always kept in the run folder's
+            `logs/prefect.log`.
     """
     out = Path(out) if out else default_out_dir(flow_name)
     resolved = configlib.to_dict(configlib.resolve_dict(get_flow(flow_name).config, config))
     prepare_run_folder(out, flow_name, resolved, existing, from_dir)
     task_runner = make_task_runner(runner, workers)
-    with _one_server_for_local_workers(runner):
+    with _prefect_log_in(out / "logs", verbose), _one_server_for_local_workers(runner):
         result = dexter_flow.with_options(task_runner=task_runner)(
             flow_name, config, str(out), str(from_dir) if from_dir else None, runner,
             show_progress, verify_cache)
     return Path(result)
+
+
+class _LogFile(logging.FileHandler):
+    """A log file (and its folder) made only when there is something to log."""
+
+    def __init__(self, path: Path):
+        super().__init__(path, encoding="utf-8", delay=True)
+        self.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+
+    def _open(self):
+        Path(self.baseFilename).parent.mkdir(parents=True, exist_ok=True)
+        return super()._open()
+
+
+class _NotPrefect(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.name.startswith("prefect")
+
+
+@contextlib.contextmanager
+def _prefect_log_in(folder: Path, verbose: bool):
+    """Prefect's log of a run (a failed stage's traceback among it) goes to `folder/prefect.log`,
+    and to the console only if `verbose`: bad input found inside a stage reaches the user as the
+    CLI's one line, not after a screen of Prefect's traceback."""
+    from prefect.logging.configuration import PROCESS_LOGGING_CONFIG, setup_logging
+
+    if not PROCESS_LOGGING_CONFIG:
+        setup_logging()  # now, so that the flow's own set-up only adds to it
+    log_file, quiet = _LogFile(folder / "prefect.log"), _NotPrefect()
+    logging.getLogger("prefect").addHandler(log_file)
+    consoles = [] if verbose else list(logging.getLogger().handlers)
+    for handler in consoles:
+        handler.addFilter(quiet)
+    try:
+        yield
+    finally:
+        for handler in consoles:
+            handler.removeFilter(quiet)
+        logging.getLogger("prefect").removeHandler(log_file)
+        log_file.close()
 
 
 @contextlib.contextmanager

@@ -39,7 +39,8 @@ def grasp_recordings(ctx: RunContext, config: GraspSimConfig) -> list:
                     {"object": object, "strategy": strategy, "scales": list(config.scales), "shard": shard,
                      "stable": _share(per_class, shards, shard),
                      "unstable": _share(per_class, shards, shard),
-                     "max_attempts": _share(config.max_attempts, shards, shard), "seed": config.seed,
+                     "max_attempts": _share(config.max_attempts, shards, shard),
+                     "give_up_attempts": _share(config.give_up_attempts, shards, shard), "seed": config.seed,
                      "world": asdict(config.world), "tactile": asdict(config.tactile),
                      "shake": asdict(config.shake), "setup": asdict(config.setup)}))
     outputs = ctx.wait(handles, label="simulate-grasps")

@@ -2,6 +2,9 @@
 
 Grasps are drawn until the requested numbers of stable and of unstable ones are recorded (or the
 attempts run out), as the papers' data sets were: a grasp whose class is already full is dropped.
+An object that has given no grasp of a wanted class in `give_up_attempts` attempts stops the
+stage with an error naming it: the set could not be balanced, and the attempts left would be
+spent for nothing.
 Each grasp is recorded from the first contact to the static state: the six pads' images and the
 seven joints at every sample, the palm and object poses, and at the end its result (strategy,
 preshape, approach, the object-relative gripper pose, level, stable, ε). Grasp k of the file
@@ -21,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from schemas.channels import GRASP_TOPICS
+from schemas.errors import InputError
 from stages.common import se3
 from stages.common.mcap_io import RecordingWriter
 from stages.grasp import hand
@@ -41,7 +45,7 @@ def attempt_seed(seed: int, object: str, strategy: str, shard: int, attempt: int
 
 def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, scales: list[float], shard: int,
                     stable: int, unstable: int, max_attempts: int, seed: int, world: dict, tactile: dict,
-                    shake: dict, setup: dict) -> dict:
+                    shake: dict, setup: dict, give_up_attempts: int | None = None) -> dict:
     """Record `stable` stable and `unstable` unstable grasps into `episodes/grasps-OBJECT-STRATEGY-NN.mcap`
     (OBJECT: the object's name, or its mesh file's stem).
 
@@ -53,12 +57,18 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
         shard: which share of the object's and strategy's grasps this is (names the file, seeds it).
         stable, unstable: how many of each to record.
         max_attempts: attempts at most, touching or not.
+        give_up_attempts: attempts after which a wanted class with no grasp yet stops the stage
+            (None: never).
         seed: the run's seed.
         world, tactile, shake, setup: `GraspWorldParams`, `TactileParams`, `ShakeParams` and
             `GraspSetup` fields.
 
     Returns:
         Counts for the manifest: attempts, misses, recorded stable and unstable grasps.
+
+    Raises:
+        InputError: naming the object, when `give_up_attempts` attempts gave no grasp of a class
+            still wanted.
     """
     params, pads, shaking, grasp_setup = settings_from(world, tactile, shake, setup)
     label = object_label(object)
@@ -79,6 +89,8 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
             for attempt in range(max_attempts):
                 if not any(wanted.values()):
                     break
+                if attempt == give_up_attempts:
+                    _give_up_if_a_class_is_missing(object, strategy, counts, wanted)
                 counts["attempts"] += 1
                 rng = np.random.default_rng(attempt_seed(seed, object, strategy, shard, attempt))
                 scale = float(scales[rng.integers(len(scales))])
@@ -95,11 +107,21 @@ def simulate_grasps(out_dir: Path, inputs: dict, *, object: str, strategy: str, 
                 grasp_id = f"{label}-{strategy}-{shard:02d}-{attempt:05d}"
                 record_grasp(rec, recorded * GRASP_WINDOW_NS, grasp_id, object, scale, episode)
                 recorded += 1
+            if give_up_attempts is not None and counts["attempts"] >= give_up_attempts:
+                _give_up_if_a_class_is_missing(object, strategy, counts, wanted)
             rec.metadata("attempts", {key: str(value) for key, value in counts.items()})
     finally:
         for each in worlds.values():
             each.close()
     return counts
+
+
+def _give_up_if_a_class_is_missing(object: str, strategy: str, counts: dict, wanted: dict) -> None:
+    missing = [name for name, stable in (("stable", True), ("unstable", False)) if wanted[stable] and not counts[name]]
+    if missing:
+        raise InputError(f"no {missing[0]} grasp in {counts['attempts']} attempts by strategy '{strategy}' "
+                         f"({counts['misses']} missed the object): its set cannot be balanced "
+                         "(give_up_attempts stops here)", source=object, field="objects")
 
 
 def settings_from(world: dict, tactile: dict, shake: dict, setup: dict
