@@ -38,6 +38,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 from schemas.channels import JSON, PROTOBUF, channel_spec, message_schema
 from schemas.errors import InputError
+from schemas.message_check import conformance_test, first_problem
 from stages.common.atomic import AtomicFile
 
 LIBRARY = f"dexter {LIBRARY_IDENTIFIER}"
@@ -489,18 +490,28 @@ class RecordingReader:
 
         Raises:
             InputError: at the call, the topic is missing or of the wrong schema; while iterating, a
-                message does not decode.
+                message does not decode, or a JSON message does not conform to its schema
+                (`schemas.message_check`).
         """
         self.require([topic])
         return self._iterate(topic, start_ns, end_ns)
 
     def _iterate(self, topic: str, start_ns: int | None, end_ns: int | None) -> Iterator[tuple[int, int, Any]]:
+        spec = channel_spec(topic, self.path)
+        schema = message_schema(spec.schema_name) if spec.message_encoding == JSON else None
+        conforms = conformance_test(schema) if schema is not None else None
         try:
             for _, _, message, decoded in self._open().iter_decoded_messages(
                 topics=[topic], starting_at=start_ns, ending_before=end_ns, log_time_order=True
             ):
+                problem = None if conforms is None or conforms(decoded) else first_problem(schema, decoded)
+                if problem:
+                    raise InputError(f"{spec.schema_name} message at log time {message.log_time} ns: {problem}",
+                                     source=self.path, field=topic)
                 yield message.log_time, message.sequence, decoded
         except (DecodeError, *_READ_ERRORS) as error:
+            if isinstance(error, InputError):
+                raise
             raise InputError(f"unreadable message: {error}", source=self.path, field=topic) from None
 
     def poses(

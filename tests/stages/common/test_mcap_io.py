@@ -17,6 +17,7 @@ from mcap.writer import Writer
 
 from schemas.channels import CHANNELS, JSON, PUSH_OPTIONAL_TOPICS, PUSH_REQUIRED_TOPICS, channel_spec, message_schema
 from schemas.errors import InputError
+from schemas.message_check import conformance_test, first_problem
 from stages.common.mcap_io import RecordingReader, RecordingWriter
 
 T0 = 1_700_000_000_000_000_000
@@ -297,3 +298,46 @@ def test_not_an_mcap_file_and_truncated_file_are_refused(tmp_path, recording):
             RecordingReader(truncated).channels()
     with pytest.raises(InputError, match="no such file"):
         RecordingReader(tmp_path / "absent.mcap").channels()
+
+
+def raw_recording(path, topic, schema_name, messages):
+    """A recording written around our writer's checks, as a foreign or damaged one may be."""
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        schema = writer.register_schema(schema_name, "jsonschema", json.dumps(message_schema(schema_name)).encode())
+        channel = writer.register_channel(topic, "json", schema)
+        for k, message in enumerate(messages):
+            writer.add_message(channel, T0 + k, json.dumps(message).encode(), T0 + k)
+        writer.finish()
+    return path
+
+
+@pytest.mark.parametrize("change, named", [
+    (lambda m: m.pop("trial"), "lacks key 'trial'"),
+    (lambda m: m.update(start=[0.1, 0.2]), "'start' has 2 items, at least 3 needed"),
+    (lambda m: m.update(trial="seven"), "'trial' is a string, not integer"),
+    (lambda m: m.update(speed=0.0), "'speed' is 0.0, beyond its exclusiveMinimum 0"),
+    (lambda m: m.update(end=[0.1, None, 0.3]), "'end[1]' is a null, not number"),
+    (lambda m: m.update(colour="red"), "unknown key 'colour'"),
+])
+def test_a_json_message_that_breaks_its_schema_is_refused_on_read_by_name(tmp_path, change, named):
+    plan = dict(PLAN)
+    change(plan)
+    path = raw_recording(tmp_path / "plan.mcap", "/push/plan", "dexter.PushPlan", [PLAN, plan])
+    with RecordingReader(path) as reader, pytest.raises(InputError) as caught:
+        list(reader.messages("/push/plan"))
+    assert named in str(caught.value) and "plan.mcap" in str(caught.value) and caught.value.field == "/push/plan"
+
+
+def test_the_message_check_agrees_with_a_json_schema_validator():
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = message_schema("dexter.TactileFrame")
+    good = {"grasp": "g", "sample": 0, "t": 0.1, "pads": {"thumb": [[0, 4095], [12, 7]]}}
+    variants = [good, {**good, "sample": -1}, {**good, "pads": {"thumb": [[0, 4096]]}},
+                {**good, "pads": {"thumb": [[0, 1.5]]}}, {**good, "pads": {"thumb": [0, 1]}}, {**good, "t": True},
+                {k: v for k, v in good.items() if k != "pads"}, {**good, "sample": 2.0}]
+    for message in variants:
+        ours = first_problem(schema, message)
+        theirs = next(iter(jsonschema.Draft202012Validator(schema).iter_errors(message)), None)
+        assert (ours is None) == (theirs is None) == conformance_test(schema)(message), (message, ours, theirs)
