@@ -8,6 +8,7 @@ runs the defaults. The resolved config is a plain dict that goes into `manifest.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
@@ -15,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from schemas.errors import InputError
+from schemas.ranges import Range
 
 
 def resolve(config_class: type, config_file: Path | None = None, overrides: list[str] = ()) -> Any:
@@ -105,7 +107,7 @@ def _set_dotted(values: dict, parts: list[str], value: Any, config_class: type) 
 
 
 def _field_types(cls: type) -> dict[str, Any]:
-    hints = typing.get_type_hints(cls)
+    hints = typing.get_type_hints(cls, include_extras=True)  # with the ranges of `Annotated` fields
     return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
 
 
@@ -143,9 +145,17 @@ def _build(cls: type, values: dict[str, Any], prefix: str, source: Path | None) 
 
 
 def _coerce(value: Any, expected: Any, key: str, where: Any) -> Any:
-    """Check `value` against a type annotation; ints pass for floats, nothing else is converted."""
+    """Check `value` against a type annotation and its ranges (`schemas.ranges`); ints pass for
+    floats, nothing else is converted; a float must be finite."""
     origin, args = typing.get_origin(expected), typing.get_args(expected)
     if expected is Any:
+        return value
+    if origin is typing.Annotated:
+        value = _coerce(value, args[0], key, where)
+        for marker in expected.__metadata__:
+            problem = marker.problem(value) if isinstance(marker, Range) else None
+            if problem:
+                raise InputError(problem, source=where, field=key)
         return value
     if origin in (typing.Union, types.UnionType):
         for option in args:
@@ -170,6 +180,8 @@ def _coerce(value: Any, expected: Any, key: str, where: Any) -> Any:
         if value is None:
             return None
         raise _type_error(value, expected, key, where)
+    if expected is float and isinstance(value, float) and not math.isfinite(value):
+        raise InputError(f"must be a finite number, got {value!r}", source=where, field=key)
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if expected in (int, float) and isinstance(value, bool):

@@ -8,9 +8,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
 
 from pipeline.home import PROJECT_ROOT
 from schemas.errors import InputError
+from schemas.ranges import NonNegativeInt, Positive, PositiveInt, Range
 from stages.grasp.bts3 import scan_bts3
 from stages.grasp.closed_loop import POLICIES
 from stages.grasp.episode import PLACEMENTS, GraspSetup
@@ -38,21 +40,22 @@ from stages.push.simulate import SAMPLE_HZ
 from stages.push.world import WorldParams
 from stages.track.particle_filter import FilterParams
 
+MAX_TRIALS = 100_000  # pushes or grasp sequences of one set: bounded so that a typo cannot ask for weeks
+Trials = Annotated[int, Range(ge=1, le=MAX_TRIALS)]
+
 
 @dataclass(frozen=True)
 class RecordingSettings:
     """How pushes are simulated and recorded, whatever is pushed: what `simulate` reads besides the trials."""
 
-    seed: int = 0
-    batch_size: int = 4
+    seed: NonNegativeInt = 0
+    batch_size: PositiveInt = 4
     world: WorldParams = field(default_factory=WorldParams)
     noise: NoiseParams = field(default_factory=NoiseParams)
     camera: CameraParams = field(default_factory=CameraParams)
 
     def validate(self) -> None:
-        """Reject values no stage could use, naming the key."""
-        if self.batch_size < 1:
-            raise InputError("must be at least 1", source="config", field="batch_size")
+        """Reject values no stage could use, naming the key (ranges are checked on resolution)."""
         _check_camera_fps(self.camera.fps, "camera.fps")
 
 
@@ -62,7 +65,7 @@ class PushRecordingConfig(RecordingSettings):
 
     object: str = "box"
     family: str = "random"
-    trials: int = 8
+    trials: Trials = 8
 
     def validate(self) -> None:
         super().validate()
@@ -72,16 +75,14 @@ class PushRecordingConfig(RecordingSettings):
                              source="config", field="family")
         if self.family in POLYFLAP_FAMILIES and not model.name.startswith("polyflap"):
             raise InputError(f"push family '{self.family}' needs a polyflap object", source="config", field="family")
-        if self.trials < 1:
-            raise InputError("must be at least 1", source="config", field="trials")
 
 
 @dataclass(frozen=True)
 class PushSimConfig(PushRecordingConfig):
     """`push-sim`: record pushes of one object for the forward models (camera off) or the tracker (on)."""
 
-    trials: int = 90
-    batch_size: int = 10
+    trials: Trials = 90
+    batch_size: PositiveInt = 10
     camera_trials: int = 1  # trials whose camera frames are shown in Rerun
 
 
@@ -161,7 +162,7 @@ class PushExperimentConfig(RecordingSettings):
     trials: tuple[int, ...] = (900,)
     test_trials: int = 100
     folds: int = 10
-    batch_size: int = 30
+    batch_size: PositiveInt = 30
     n_points: int = 100
     rerun_trials: int = 3
     horizon_trials: int = 3
@@ -210,10 +211,10 @@ class PushAblationConfig(RecordingSettings):
 
     experiments: tuple[str, ...] = ("exp1", "exp3")
     variants: tuple[str, ...] = tuple(VARIANTS)
-    trials: int = 90
+    trials: Trials = 90
     test_trials: int = 100
     folds: int = 10
-    batch_size: int = 30
+    batch_size: PositiveInt = 30
     n_points: int = 100
 
     def validate(self) -> None:
@@ -266,7 +267,7 @@ class SelfExtendConfig(RecordingSettings):
     false_creation_rate: float = 0.02
     popsize: int = DEFAULT_POPSIZE  # every module's differential evolution: population per dimension,
     maxiter: int = DEFAULT_MAXITER  # and generations (`stages.push.product_of_experts`)
-    batch_size: int = 20
+    batch_size: PositiveInt = 20
     n_points: int = 100
 
     def object_names(self) -> dict[str, str]:
@@ -399,10 +400,10 @@ class GraspSimConfig:
     one grasp of a class (a hand that cannot hold the object, or cannot fail to).
     """
 
-    seed: int = 0
+    seed: NonNegativeInt = 0
     objects: tuple[str, ...] = ("hamburger_sauce", "bottle", "cylinder", "box", "sphere")
     strategies: tuple[str, ...] = ()
-    scales: tuple[float, ...] = (0.75, 1.0, 1.25)
+    scales: tuple[Positive, ...] = (0.75, 1.0, 1.25)
     per_class: int = 50
     shards: int = 2
     max_attempts: int = 1000
@@ -438,8 +439,8 @@ class GraspSimConfig:
         if self.shake.stable_level not in LEVELS[2:]:
             raise InputError(f"needs a level among {', '.join(LEVELS[2:])}", source="config",
                              field="shake.stable_level")
-        if not self.scales or min(self.scales) <= 0:
-            raise InputError("needs positive scales", source="config", field="scales")
+        if not self.scales:
+            raise InputError("needs at least one scale", source="config", field="scales")
         for key in ("per_class", "shards", "give_up_attempts"):
             if getattr(self, key) < 1:
                 raise InputError("must be at least 1", source="config", field=key)
@@ -540,7 +541,7 @@ class GraspKlrConfig(GraspExpConfig):
 
     objects: tuple[str, ...] = ("detergent", "coffee_pot", "box")
     strategies: tuple[str, ...] = ()
-    scales: tuple[float, ...] = (1.0,)
+    scales: tuple[Positive, ...] = (1.0,)
     edge_per_class: int = 25
     experiments: tuple[str, ...] = ("known",)
     classifiers: tuple[str, ...] = ("klr", "adaboost", "svm")
@@ -606,7 +607,7 @@ class GraspClosedLoopConfig:
     each policy runs `trials` attempt sequences of at most `max_attempts` grasps. Objects are
     built-in names or mesh files."""
 
-    seed: int = 0
+    seed: NonNegativeInt = 0
     calibration_objects: tuple[str, ...] = ("cylinder", "box", "bottle", "shampoo")
     objects: tuple[str, ...] = ("pitcher", "detergent")
     policies: tuple[str, ...] = tuple(POLICIES)
@@ -614,7 +615,7 @@ class GraspClosedLoopConfig:
     repeats: int = 1
     repeated_grasps: int = 5
     repeated_times: int = 10
-    trials: int = 50
+    trials: Trials = 50
     max_attempts: int = 5
     preshape: str = "parallel"
     offsets: tuple[float, ...] = OFFSETS
@@ -727,7 +728,7 @@ class GraspRealConfig(ImportBts3Config):
     classifiers: tuple[str, ...] = TOUCH_CLASSIFIERS
     features: tuple[str, ...] = TOUCH_FEATURES
     folds: int = 10
-    seed: int = 0
+    seed: NonNegativeInt = 0
 
     def validate(self) -> None:
         """Known names in every list, at least two folds, and the files readable."""
@@ -756,7 +757,7 @@ class PushRealConfig(ImportMitPushConfig):
     folds: int = 10
     n_points: int = 200
     rate_hz: float = SAMPLE_HZ
-    seed: int = 0
+    seed: NonNegativeInt = 0
 
     def validate(self) -> None:
         """Known predictors, shapes the files have, no shape both trained and tested on."""

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.ranges import NonNegative
+
 from schemas.errors import InputError
 from stages.common import se3
 from stages.grasp.exploration import EXPLORATIONS, Seed, explore_plan
@@ -35,9 +37,9 @@ class GraspSetup:
 
     placements: tuple[str, ...] = ("standing",)  # how the object rests: standing, lying; drawn per grasp
     standoff: tuple[float, float] = (0.0, 0.03)  # m backed off after the first touch, drawn uniformly
-    position_sd: float = 0.02  # m: the object's offset from its nominal pose on the table
-    yaw_sd_deg: float = 5.0
-    settle_seconds: float = 0.3
+    position_sd: NonNegative = 0.02  # m: the object's offset from its nominal pose on the table
+    yaw_sd_deg: NonNegative = 5.0
+    settle_seconds: NonNegative = 0.3
 
 
 @dataclass(frozen=True)

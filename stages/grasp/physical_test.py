@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.ranges import NonNegative, Positive
+
 from stages.common import se3
 from stages.grasp.world import GraspWorld
 
@@ -24,13 +26,13 @@ LEVELS = ("none", "reached", "lifted", "transported", "rotated", "pushed")
 class ShakeParams:
     """The physical test's motions and what counts as the object moving in the hand."""
 
-    lift: float = 0.10  # m up
-    transport: float = 0.20  # m sideways
+    lift: NonNegative = 0.10  # m up
+    transport: NonNegative = 0.20  # m sideways
     turn_deg: float = 120.0  # about the approach axis, each way
-    push_force: float = 2.0  # N on the object, along each of the hand's two cross axes in turn
-    stage_seconds: float = 1.0
-    slip_translation: float = 0.01  # m of the object in the hand frame
-    slip_rotation_deg: float = 10.0
+    push_force: NonNegative = 2.0  # N on the object, along each of the hand's two cross axes in turn
+    stage_seconds: Positive = 1.0
+    slip_translation: Positive = 0.01  # m of the object in the hand frame
+    slip_rotation_deg: Positive = 10.0
     stable_level: str = "rotated"  # the least level a stable grasp passes
 
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.ranges import NonNegative, Positive, PositiveInt
+
 TEXEL_PITCH = 0.0034  # m
 
 
@@ -44,12 +46,12 @@ DISTAL = PadShape(13, 6)
 class TactileParams:
     """Sensor model parameters; `alpha` in 1/mm², so that a texel reads force-like units."""
 
-    alpha: float = 1.0  # 1/mm²
-    beta: float = 0.1  # 1/mm²: h is zero beyond sqrt(alpha / beta − 1) mm = 3 mm
-    gain: float = 100.0  # raw counts per N of integrated deformation (N/mm² · mm²)
-    noise: float = 5.0  # counts, standard deviation of the reading noise
-    saturation: int = 4095  # 12-bit readings
-    subsamples: int = 6  # rectangle-rule points per texel side: within 1 % of the exact integral
+    alpha: Positive = 1.0  # 1/mm²
+    beta: NonNegative = 0.1  # 1/mm²: h is zero beyond sqrt(alpha / beta − 1) mm = 3 mm
+    gain: Positive = 100.0  # raw counts per N of integrated deformation (N/mm² · mm²)
+    noise: NonNegative = 5.0  # counts, standard deviation of the reading noise
+    saturation: PositiveInt = 4095  # 12-bit readings
+    subsamples: PositiveInt = 6  # rectangle-rule points per texel side: within 1 % of the exact integral
 
 
 def deformation(x_mm: np.ndarray, y_mm: np.ndarray, normal_force: np.ndarray, params: TactileParams) -> np.ndarray:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.ranges import NonNegative, Positive, PositiveInt
+
 from stages.common import se3
 from stages.common.bodies import object_shapes
 from stages.common.bullet import pybullet
@@ -27,20 +29,20 @@ PHYSICS_HZ = 240
 class GraspWorldParams:
     """Physical parameters of the grasp world (SI units) and how the fingers close."""
 
-    finger_friction: float = 0.8  # rubber pads on plastic
-    table_friction: float = 0.5
-    object_friction: float = 1.0  # combined with the other body's by product
-    object_mass_scale: float = 1.0  # the object's true mass, × its model's
+    finger_friction: NonNegative = 0.8  # rubber pads on plastic
+    table_friction: NonNegative = 0.5
+    object_friction: NonNegative = 1.0  # combined with the other body's by product
+    object_mass_scale: Positive = 1.0  # the object's true mass, × its model's
     object_com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, object frame: its true centre of mass
-    close_speed: float = 0.6  # rad/s of every finger joint while closing
-    max_torque: float = hand.MAX_TORQUE  # N·m
-    wrist_force: float = 2000.0  # N: how hard the wrist holds its pose
-    sample_hz: int = 30  # tactile and joint samples per second while closing
-    static_seconds: float = 0.3  # closed when the readings stay this long ...
-    static_tolerance: float = 30.0  # ... within this many counts of each texel
-    static_joint_tolerance: float = 0.003  # ... and of each joint, rad per sample
-    max_close_seconds: float = 3.0
-    solver_iterations: int = 100
+    close_speed: Positive = 0.6  # rad/s of every finger joint while closing
+    max_torque: Positive = hand.MAX_TORQUE  # N·m
+    wrist_force: Positive = 2000.0  # N: how hard the wrist holds its pose
+    sample_hz: PositiveInt = 30  # tactile and joint samples per second while closing
+    static_seconds: Positive = 0.3  # closed when the readings stay this long ...
+    static_tolerance: NonNegative = 30.0  # ... within this many counts of each texel
+    static_joint_tolerance: NonNegative = 0.003  # ... and of each joint, rad per sample
+    max_close_seconds: Positive = 3.0
+    solver_iterations: PositiveInt = 100
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+
+from schemas.ranges import Positive, PositiveInt, Range
 
 from stages.common.bullet import pybullet
 
@@ -20,19 +23,20 @@ class CameraParams:
     """Where the camera is and how it images; off by default (forward-model datasets need none)."""
 
     enabled: bool = False
-    width: int = 640
-    height: int = 480
-    fps: int = 30
-    focal_px: float = 525.0
+    width: PositiveInt = 640
+    height: PositiveInt = 480
+    fps: PositiveInt = 30
+    focal_px: Positive = 525.0
     eye: tuple[float, float, float] = (0.42, -0.32, 0.32)  # m, world frame
     target: tuple[float, float, float] = (0.0, 0.0, 0.03)
-    near: float = 0.05
-    far: float = 3.0
-    jpeg_quality: int = 90
-    blur_subframes: int = 1  # > 1: average this many renders over each frame's exposure (motion blur)
+    near: Positive = 0.05
+    far: Positive = 3.0
+    jpeg_quality: Annotated[int, Range(ge=1, le=100)] = 90
+    blur_subframes: PositiveInt = 1  # > 1: average this many renders over each frame's exposure (motion blur)
     occluder: bool = False
     occluder_size: tuple[float, float] = (0.06, 0.12)  # m, width and height of the virtual occluder
-    occluder_placement: float = 0.35  # fraction of the way from the object's start towards the camera
+    # fraction of the way from the object's start towards the camera
+    occluder_placement: Annotated[float, Range(gt=0, lt=1)] = 0.35
     occluder_texture: str = "stripes"
 
 

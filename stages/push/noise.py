@@ -13,14 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.ranges import NonNegative
+
 
 @dataclass(frozen=True)
 class NoiseParams:
     """Observation noise on the recorded object pose, like the paper's tracker (about ±2 mm)."""
 
-    position: float = 0.0012  # m, stationary standard deviation per axis
-    rotation: float = 0.008  # rad, stationary standard deviation per axis
-    correlation_time: float = 0.3  # s
+    position: NonNegative = 0.0012  # m, stationary standard deviation per axis
+    rotation: NonNegative = 0.008  # rad, stationary standard deviation per axis
+    correlation_time: NonNegative = 0.3  # s
 
 
 class TrackerNoise:

@@ -11,9 +11,12 @@ from __future__ import annotations
 import math
 import tempfile
 from dataclasses import dataclass
+from typing import Annotated
 from pathlib import Path
 
 import numpy as np
+
+from schemas.ranges import Fraction, NonNegative, Positive, PositiveInt, Range
 
 from stages.common import se3
 from stages.common.bodies import object_shapes
@@ -35,17 +38,18 @@ class WorldParams:
     that varies over the table by ±30 % and a centre of mass 1 cm off the geometric centre.
     """
 
-    ground_friction: float = 0.45
-    ground_friction_variation: float = 0.3  # relative amplitude of the friction field over the table
-    finger_friction: float = 0.3
-    spinning_friction: float = 0.001
-    rolling_friction: float = 0.0
-    restitution: float = 0.0
-    mass_scale: float = 1.0
+    ground_friction: NonNegative = 0.45
+    # relative amplitude of the friction field over the table
+    ground_friction_variation: Annotated[float, Range(ge=0, lt=1)] = 0.3
+    finger_friction: NonNegative = 0.3
+    spinning_friction: NonNegative = 0.001
+    rolling_friction: NonNegative = 0.0
+    restitution: Fraction = 0.0
+    mass_scale: Positive = 1.0
     com_offset: tuple[float, float, float] = (0.008, 0.006, 0.0)  # m, object frame: mass from the solid's centre
-    finger_radius: float = 0.01
-    finger_max_force: float = 200.0  # newtons: the arm is position-controlled and strong
-    solver_iterations: int = 150
+    finger_radius: Positive = 0.01
+    finger_max_force: Positive = 200.0  # newtons: the arm is position-controlled and strong
+    solver_iterations: PositiveInt = 150
 
 
 class PushWorld:

@@ -101,3 +101,29 @@ def test_the_ablation_rejects_what_it_cannot_compare(override, key):
     with pytest.raises(InputError) as error:
         configlib.resolve(PushAblationConfig, overrides=[override])
     assert error.value.field == key
+
+
+@pytest.mark.parametrize("flow_config, override, key, words", [
+    (DemoConfig, "world.mass_scale=-1", "world.mass_scale", "must be > 0"),
+    (DemoConfig, "world.ground_friction=nan", "world.ground_friction", "finite"),
+    (DemoConfig, "world.ground_friction=-1", "world.ground_friction", "must be >= 0"),
+    (DemoConfig, "world.ground_friction=inf", "world.ground_friction", "finite"),
+    (DemoConfig, "world.solver_iterations=-5", "world.solver_iterations", "must be >= 1"),
+    (DemoConfig, "camera.fps=0", "camera.fps", "must be >= 1"),
+    (DemoConfig, "camera.width=0", "camera.width", "must be >= 1"),
+    (DemoConfig, "seed=-1", "seed", "must be >= 0"),
+    (DemoConfig, "world.finger_radius=0", "world.finger_radius", "must be > 0"),
+    (DemoConfig, "trials=1000000000000", "trials", "must be <= 100000"),
+    (GraspSimConfig, "scales=[nan]", "scales[0]", "finite"),
+    (GraspSimConfig, "world.object_mass_scale=inf", "world.object_mass_scale", "finite"),
+    (GraspSimConfig, "tactile.noise=-2", "tactile.noise", "must be >= 0"),
+])
+def test_values_outside_their_physical_range_are_refused_by_key(flow_config, override, key, words):
+    with pytest.raises(InputError, match=words) as error:
+        configlib.resolve(flow_config, overrides=[override])
+    assert error.value.field == key
+
+
+def test_a_range_bound_is_inclusive_or_not_as_declared():
+    assert configlib.resolve(DemoConfig, overrides=["world.ground_friction=0", "seed=0"]).world.ground_friction == 0
+    assert configlib.resolve(DemoConfig, overrides=["trials=100000"]).trials == 100_000
