@@ -87,7 +87,8 @@ def write_table(data: pd.DataFrame | pa.Table, path: str | os.PathLike, name: st
     """Writes ``data`` as the Parquet table ``name`` at ``path``, atomically.
 
     The file carries the table's Arrow schema, so the units and descriptions of every column travel
-    with the data.
+    with the data, and a checksum of every data page, so that a damaged file is refused on read
+    instead of giving other values.
 
     Args:
         data: the rows, as a DataFrame (index dropped) or an Arrow table.
@@ -103,7 +104,7 @@ def write_table(data: pd.DataFrame | pa.Table, path: str | os.PathLike, name: st
     path = Path(path)
     table = conform(data, name, source=path)
     with AtomicFile(path) as out:
-        pq.write_table(table, out.file, compression="zstd")
+        pq.write_table(table, out.file, compression="zstd", write_page_checksum=True)
     return path
 
 
@@ -115,8 +116,8 @@ def read_table(path: str | os.PathLike, name: str) -> pd.DataFrame:
     ``int32``) is read and cast, as long as its values fit.
 
     Raises:
-        InputError: the file is missing or is not Parquet, or a column is missing, extra, or of
-            another kind than the schema says.
+        InputError: the file is missing or is not Parquet, a data page fails its checksum, or a
+            column is missing, extra, or of another kind than the schema says.
     """
     path = Path(path)
     schema = table_schema(name)
@@ -136,7 +137,7 @@ def read_table(path: str | os.PathLike, name: str) -> pd.DataFrame:
         if _kind(actual) != _kind(expected.type):
             raise InputError(f"column has type {actual}, expected {expected.type}", source=path, field=expected.name)
     try:
-        table = pq.read_table(path, columns=schema.names)
+        table = pq.read_table(path, columns=schema.names, page_checksum_verification=True)
     except (*_ARROW_ERRORS, OSError) as error:
         raise InputError(f"unreadable Parquet file: {error}", source=path) from None
     return conform(table, name, source=path).to_pandas()

@@ -176,3 +176,25 @@ def test_failed_write_keeps_the_old_file_and_removes_the_temp_file(tmp_path, mon
         write_table(sample("push_steps", 9), path, "push_steps")
     assert files_in(tmp_path) == ["steps.parquet"]
     assert path.read_bytes() == before
+
+
+def test_a_flipped_bit_in_a_data_page_is_refused_never_read_as_other_values(tmp_path):
+    path = write_table(sample("trials", 200), tmp_path / "trials.parquet", "trials")
+    original, data = read_table(path, "trials"), path.read_bytes()
+    row_group = pq.ParquetFile(path).metadata.row_group(0)
+    spans = [(c.data_page_offset, c.data_page_offset + c.total_compressed_size)
+             for c in (row_group.column(i) for i in range(row_group.num_columns))]
+    positions = [start + (end - start) * k // 4 for start, end in spans for k in range(1, 4)]
+    refused = 0
+    for position in positions:
+        damaged = bytearray(data)
+        damaged[position] ^= 0x10
+        path.write_bytes(bytes(damaged))
+        try:
+            read = read_table(path, "trials")
+        except InputError as error:
+            assert "trials.parquet" in str(error)
+            refused += 1
+        else:
+            pd.testing.assert_frame_equal(read, original)  # a flip the file can tell is harmless
+    assert refused >= len(positions) // 2
