@@ -3,7 +3,9 @@
 These are the 'previously unseen' objects. An OBJ becomes one mesh part (pybullet collides with
 its convex hull, as it does for any dynamic mesh); a URDF is loaded by pybullet as written, and its
 visual (or collision) mesh gives the geometry Dexter shows and measures. A file that is missing or
-cannot be read is an `InputError` naming the file.
+cannot be read, or describes no solid a table could hold — coordinates that are not finite 3-D
+points, a flat mesh, one larger than `MAX_EXTENT` (a mesh in millimetres, say), a mass that is
+not a positive number — is an `InputError` naming the file.
 """
 
 from __future__ import annotations
@@ -12,11 +14,14 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from schemas.errors import InputError
 from stages.common import se3
 
 DEFAULT_MASS = 0.2  # kg, for meshes that do not say
+MAX_EXTENT = 10.0  # m: larger is no tabletop object (a mesh in millimetres, say)
+MIN_VOLUME = 1e-9  # m³ of its convex hull (a cubic millimetre): less is a flat or degenerate mesh
 
 
 def read_obj(path: Path, scale=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
@@ -31,6 +36,9 @@ def read_obj(path: Path, scale=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]
             if not parts:
                 continue
             if parts[0] == "v":
+                if len(parts) < 4:
+                    raise InputError(f"vertex {len(vertices) + 1} has {len(parts) - 1} coordinates, not 3",
+                                     source=path, field="object")
                 vertices.append([float(v) for v in parts[1:4]])
             elif parts[0] == "f":
                 # "f 1/2/3 4/5/6 ...": the vertex index comes first; negative indices count back.
@@ -44,7 +52,24 @@ def read_obj(path: Path, scale=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]
     vertices, faces = np.asarray(vertices) * np.asarray(scale, dtype=float), np.asarray(faces)
     if faces.max() >= len(vertices) or faces.min() < 0:
         raise InputError("OBJ face refers to a missing vertex", source=path, field="object")
+    check_solid(vertices, path)
     return vertices, faces
+
+
+def check_solid(vertices: np.ndarray, path: Path) -> None:
+    """Refuse vertices that no pushed or grasped solid could have, naming the file."""
+    if not np.isfinite(vertices).all():
+        raise InputError("a vertex coordinate is not a finite number", source=path, field="object")
+    extent = float(np.ptp(vertices, axis=0).max())
+    if extent > MAX_EXTENT:
+        raise InputError(f"the mesh is {extent:.3g} m across, more than {MAX_EXTENT} m (in millimetres? scale it)",
+                         source=path, field="object")
+    try:
+        volume = ConvexHull(vertices).volume
+    except QhullError:
+        volume = 0.0
+    if volume < MIN_VOLUME:
+        raise InputError("the mesh is flat: its vertices enclose no volume", source=path, field="object")
 
 
 def read_urdf(path: Path) -> dict:
@@ -69,15 +94,31 @@ def read_urdf(path: Path) -> dict:
         geometry = link.find("collision/geometry/mesh")
     if geometry is None:
         raise InputError("the link has no mesh geometry", source=path, field="visual/geometry/mesh")
-    scale = [float(s) for s in geometry.get("scale", "1 1 1").split()]
+    scale = _numbers(geometry.get("scale", "1 1 1"), 3, path, "visual/geometry/mesh/scale")
     vertices, faces = read_obj(path.parent / geometry.get("filename", ""), scale)
     origin = link.find("visual/origin")
     if origin is not None:
-        roll, pitch, yaw = (float(v) for v in origin.get("rpy", "0 0 0").split())
-        x, y, z = (float(v) for v in origin.get("xyz", "0 0 0").split())
-        vertices = se3.transform_points(se3.from_euler6(np.array([roll, pitch, yaw, x, y, z])), vertices)
+        rpy = _numbers(origin.get("rpy", "0 0 0"), 3, path, "visual/origin/rpy")
+        xyz = _numbers(origin.get("xyz", "0 0 0"), 3, path, "visual/origin/xyz")
+        vertices = se3.transform_points(se3.from_euler6(np.array([*rpy, *xyz])), vertices)
+        check_solid(vertices, path)
     mass = link.find("inertial/mass")
     color = link.find("visual/material/color")
-    rgba = [float(v) for v in color.get("rgba").split()] if color is not None else [0.7, 0.7, 0.7, 1.0]
-    return {"vertices": vertices, "faces": faces, "color": tuple(rgba[:3]),
-            "mass": float(mass.get("value")) if mass is not None else DEFAULT_MASS}
+    rgba = (_numbers(color.get("rgba", ""), 4, path, "visual/material/color/rgba") if color is not None
+            else [0.7, 0.7, 0.7, 1.0])
+    value = DEFAULT_MASS if mass is None else _numbers(mass.get("value", ""), 1, path, "inertial/mass/value")[0]
+    if not value > 0:
+        raise InputError(f"must be a positive mass in kg, got {value}", source=path, field="inertial/mass/value")
+    return {"vertices": vertices, "faces": faces, "color": tuple(rgba[:3]), "mass": value}
+
+
+def _numbers(text: str, count: int, path: Path, field: str) -> list[float]:
+    """`count` finite numbers from a URDF attribute, or an error naming the attribute."""
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not np.isfinite(values).all():
+        raise InputError(f"expected {count} finite number{'s' if count > 1 else ''}, got '{text}'", source=path,
+                         field=field)
+    return values

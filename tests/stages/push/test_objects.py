@@ -70,6 +70,40 @@ def test_unloadable_mesh_is_an_input_error_naming_the_file(tmp_path, content, fi
     assert "thing.obj" in str(error.value) and error.value.field == field
 
 
+CUBE = "".join(f"v {x} {y} {z}\n" for x in (0, 0.1) for y in (0, 0.1) for z in (0, 0.1)) + "f 1 2 3\nf 5 6 7 8\n"
+
+
+@pytest.mark.parametrize("content, words", [
+    (CUBE.replace("v 0 0 0\n", "v 0 nan 0\n"), "not a finite number"),
+    (CUBE.replace("v 0 0 0\n", "v 0 0\n"), "vertex 1 has 2 coordinates"),
+    (CUBE.replace("0.1", "1e30"), "across"),
+    (CUBE.replace("0.1", "100"), "in millimetres"),
+    (CUBE.replace("v 0.1 0.1 0.1", "v 0.1 0.1 0").replace("v 0 0 0.1", "v 0 0 0").replace(
+        "v 0 0.1 0.1", "v 0 0.1 0").replace("v 0.1 0 0.1", "v 0.1 0 0"), "flat"),
+])
+def test_a_mesh_no_solid_could_have_is_refused_naming_the_file(tmp_path, content, words):
+    path = tmp_path / "thing.obj"
+    path.write_text(content)
+    with pytest.raises(InputError, match=words) as error:
+        load_object(str(path))
+    assert "thing.obj" in str(error.value)
+
+
+@pytest.mark.parametrize("mass, field", [('<mass/>', "inertial/mass/value"), ('<mass value="-1"/>', "inertial/mass/value"),
+                                         ('<mass value="0.2"/>', None)])
+def test_a_urdf_mass_must_be_a_positive_number(tmp_path, mass, field):
+    (tmp_path / "cube.obj").write_text(CUBE)
+    path = tmp_path / "cube.urdf"
+    path.write_text(f'<robot name="cube"><link name="base"><inertial>{mass}</inertial>'
+                    '<visual><geometry><mesh filename="cube.obj"/></geometry></visual></link></robot>')
+    if field is None:
+        assert load_object(str(path)).mass == pytest.approx(0.2)
+        return
+    with pytest.raises(InputError) as error:
+        load_object(str(path))
+    assert error.value.field == field and "cube.urdf" in str(error.value)
+
+
 def test_unknown_name_lists_the_builtin_objects():
     with pytest.raises(InputError, match="polyflap"):
         load_object("teapot")
