@@ -13,6 +13,7 @@ from typing import Annotated
 from pipeline.home import PROJECT_ROOT
 from schemas.errors import InputError
 from schemas.ranges import NonNegativeInt, Positive, PositiveInt, Range
+from stages.common.model_files import check_model_file
 from stages.grasp.bts3 import scan_bts3
 from stages.grasp.closed_loop import POLICIES
 from stages.grasp.episode import PLACEMENTS, GraspSetup
@@ -323,6 +324,7 @@ class TrackingSettings(RecordingSettings):
     lost_bound: float = 0.02  # m: E_t above this counts as lost
     rerun_episodes: int = 1
     model: str = ""  # a joblib forward model (e.g. a push-exp run's models/*.joblib); "" learns one
+    trust_model: bool = False  # load a `model` file Dexter did not write (unpickling can run any code)
     train_trials: int = 90  # pushes (no camera) the learned motion model is fitted on when `model` is ""
 
     def validate(self) -> None:
@@ -336,6 +338,8 @@ class TrackingSettings(RecordingSettings):
             raise InputError("must be at least 2", source="config", field="train_trials")
         if self.model and not Path(self.model).is_file():
             raise InputError("forward model file not found", source=self.model, field="model")
+        if self.model and not self.trust_model:
+            check_model_file(Path(self.model))
 
 
 @dataclass(frozen=True)

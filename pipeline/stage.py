@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from pipeline.codehash import code_digest
+from stages.common.digests import file_digest
 
 
 @dataclass(frozen=True)
@@ -73,15 +74,6 @@ def make_call(stage: str, fn: Callable, params: dict[str, Any], inputs: dict[str
     )
     key = hashlib.sha256(material.encode()).hexdigest()
     return StageCall(stage, function_path(fn), params, paths, key)
-
-
-def file_digest(path: Path) -> str:
-    """SHA-256 of a file's content, read in 1 MiB blocks."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def object_dir(cache_root: Path, call: StageCall) -> Path:

@@ -93,15 +93,16 @@ def _forward_models(ctx: RunContext, config: TrackingSettings, objects: list[str
                            "finger_radius": config.world.finger_radius, "train_dataset": f"train_{name}"},
                           inputs) for name in objects]
     outputs = ctx.wait(handles, label="model")
-    return {name: next(iter(output.values())) for name, output in zip(objects, outputs)}
+    return {name: next(path for path in output.values() if path.suffix == ".joblib")
+            for name, output in zip(objects, outputs)}
 
 
 def track_and_summarise(ctx: RunContext, experiment: str, scenarios: dict[str, tuple[list[Path], Path | None]],
                         *, trackers: list[str], filter_params: dict | None = None, lost_bound: float = LOST_BOUND,
-                        seed: int = 0, rerun_episodes: int = 1) -> None:
+                        seed: int = 0, rerun_episodes: int = 1, trust_model: bool = False) -> None:
     """track[SCENARIO] per scenario (its episodes and forward model), fanned out; then track-summary."""
     settings = {"experiment": experiment, "trackers": trackers, "filter_params": filter_params,
-                "lost_bound": lost_bound, "seed": seed, "rerun_episodes": rerun_episodes,
+                "lost_bound": lost_bound, "seed": seed, "rerun_episodes": rerun_episodes, "trust_model": trust_model,
                 "blueprint": FLOW_BLUEPRINTS["track"]}
     handles = [ctx.submit(f"track[{name}]", track_scenario, {**settings, "scenario": name},
                           {"episodes": paths, **({"predictor": [model]} if model is not None else {})})
@@ -117,7 +118,7 @@ def _track(ctx: RunContext, config: TrackingSettings, experiment: str,
            scenarios: dict[str, tuple[list[Path], Path | None]]) -> None:
     track_and_summarise(ctx, experiment, scenarios, trackers=list(config.trackers),
                         filter_params=asdict(config.filter), lost_bound=config.lost_bound, seed=config.seed,
-                        rerun_episodes=config.rerun_episodes)
+                        rerun_episodes=config.rerun_episodes, trust_model=config.trust_model)
 
 
 def _metadata_of(path: Path, key: str) -> str:

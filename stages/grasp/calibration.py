@@ -8,11 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-import joblib
 import numpy as np
 
 from schemas.errors import InputError
-from stages.common.atomic import AtomicFile
+from stages.common.model_files import load_model, save_model
 from stages.grasp.evaluate import CLASSIFIERS, check_classifier, stability_log_odds
 from stages.grasp.experiments import load_grasps
 from stages.grasp.features import GraspData
@@ -22,10 +21,7 @@ def calibrate(out_dir: Path, inputs: dict, *, classifier: str, features: str, se
     """`models/stability-CLASSIFIER-FEATURES.joblib`, trained on the grasps of `inputs`' tables."""
     saved = calibrated(load_grasps(inputs), classifier, features, settings, seed,
                        source=str(inputs["grasps"][0].parent))
-    path = out_dir / "models" / f"stability-{classifier}-{features.replace('+', '_')}.joblib"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with AtomicFile(path) as out:
-        joblib.dump(saved, out.file)
+    save_model(saved, out_dir / "models" / f"stability-{classifier}-{features.replace('+', '_')}.joblib")
     return {"stable": saved["stable"], "unstable": saved["unstable"]}
 
 
@@ -54,11 +50,7 @@ def balance(data: GraspData, seed: int, source: str = "tables") -> GraspData:
 
 def load_judge(path: Path) -> Callable[[GraspData], float]:
     """A saved classifier as operation mode asks it: a held grasp's log-odds of stability."""
-    try:
-        saved = joblib.load(path)
-    except (OSError, EOFError, KeyError, ValueError) as error:
-        raise InputError(f"not a saved classifier ({error})", source=path, field="models") from None
-    return judge_of(saved)
+    return judge_of(load_model(path, expected=dict))
 
 
 def judge_of(saved: dict) -> Callable[[GraspData], float]:

@@ -20,7 +20,6 @@ from contextlib import nullcontext
 from pathlib import Path
 from typing import Callable
 
-import joblib
 import matplotlib
 
 matplotlib.use("Agg")
@@ -33,6 +32,7 @@ from stages.common import metrics, se3  # noqa: E402
 from stages.common.atomic import AtomicFile  # noqa: E402
 from stages.common.figures import save_figure  # noqa: E402
 from stages.common.intervals import half_width  # noqa: E402
+from stages.common.model_files import save_model  # noqa: E402
 from stages.common.parquet_io import read_table, write_table  # noqa: E402
 from stages.common.rerun_log import Recording  # noqa: E402
 from stages.push.experts import ExpertPredictor  # noqa: E402
@@ -156,11 +156,11 @@ def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, p
     """Stage `model[PREDICTOR]`: the predictor fitted on the first `pool_trials` training trials
     (None: all; the flows pass their largest size), kept as
     `models/EXPERIMENT-PREDICTOR.joblib`. The fold models only measure; this is the one to use on
-    new pushes (`joblib.load`). Its summary holds what the fit chose (`chosen_settings`)."""
+    new pushes (`stages.common.model_files.load_model`; beside it, its sidecar). Its summary holds
+    what the fit chose (`chosen_settings`)."""
     train, _ = _datasets(inputs, train_dataset, None)
     model = make_predictor(predictor, finger_radius, settings).fit(train[:pool_trials])
-    with AtomicFile(out_dir / "models" / f"{experiment}-{predictor}.joblib") as out:
-        joblib.dump(model, out.file)
+    save_model(model, out_dir / "models" / f"{experiment}-{predictor}.joblib")
     return {"train_trials": model.n_train_trials_, **model.chosen_settings()}
 
 

@@ -17,7 +17,6 @@ from contextlib import nullcontext
 from dataclasses import asdict
 from pathlib import Path
 
-import joblib
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -26,6 +25,7 @@ from schemas.errors import InputError
 from schemas.tables import pose_columns
 from stages.common import se3
 from stages.common.figures import save_figure
+from stages.common.model_files import load_model
 from stages.common.parquet_io import read_table, write_table
 from stages.common.rerun_log import Recording
 from stages.push.objects import load_object
@@ -41,7 +41,7 @@ LOST_BOUND = 0.02  # m
 
 def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: str, trackers: list[str],
                    filter_params: dict | None = None, lost_bound: float = LOST_BOUND, seed: int = 0,
-                   rerun_episodes: int = 1, blueprint: dict | None = None) -> dict:
+                   rerun_episodes: int = 1, blueprint: dict | None = None, trust_model: bool = False) -> dict:
     """Stage `track[SCENARIO]`: every tracker over every camera episode of `inputs["episodes"]`.
 
     Writes `parts/track_poses-SCENARIO.parquet`, `parts/track_results-SCENARIO.parquet` and, with
@@ -53,13 +53,14 @@ def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: st
         trackers: names among static, learned, learned_sampling, pure_prediction.
         filter_params: `FilterParams` fields (particles, cue, confidence_threshold, ...).
         seed: the filters' random stream (each episode and tracker its own, from this).
+        trust_model: load a forward model file Dexter did not write (`model_files.load_model`).
     """
     unknown = sorted(set(trackers) - set(TRACKERS))
     if unknown:
         raise InputError(f"unknown trackers {unknown} (known: {', '.join(TRACKERS)})", source="config",
                          field="trackers")
     params = FilterParams(**(filter_params or {}))
-    predictor = _predictor(inputs.get("predictor", []))
+    predictor = _predictor(inputs.get("predictor", []), trust_model)
     if "learned_sampling" in trackers and predictor is not None and not hasattr(predictor, "sample_step"):
         raise InputError(f"learned_sampling draws from an expert predictor's density; "
                          f"{type(predictor).__name__} has none (drop it from trackers, or use a "
@@ -182,17 +183,8 @@ def _pose_rows(episode, scenario: str, tracker: str, track, errors: np.ndarray) 
     return rows
 
 
-def _predictor(paths: list[Path]):
-    if not paths:
-        return None
-    path = Path(paths[0])
-    try:
-        predictor = joblib.load(path)
-    except Exception as error:  # joblib raises whatever unpickling a foreign file raises
-        raise InputError(f"cannot load the forward model ({type(error).__name__}: {error})", source=path) from None
-    if not isinstance(predictor, PushPredictor):
-        raise InputError(f"not a push forward model but a {type(predictor).__name__}", source=path)
-    return predictor
+def _predictor(paths: list[Path], trust: bool):
+    return load_model(paths[0], trust, expected=PushPredictor) if paths else None
 
 
 def _finish(figure, axis, title: str, path: Path) -> None:

@@ -127,3 +127,14 @@ def test_values_outside_their_physical_range_are_refused_by_key(flow_config, ove
 def test_a_range_bound_is_inclusive_or_not_as_declared():
     assert configlib.resolve(DemoConfig, overrides=["world.ground_friction=0", "seed=0"]).world.ground_friction == 0
     assert configlib.resolve(DemoConfig, overrides=["trials=100000"]).trials == 100_000
+
+
+def test_a_forward_model_file_dexter_did_not_write_needs_trust(tmp_path):
+    from pipeline.configs import TrackConfig
+
+    foreign = tmp_path / "model.joblib"
+    foreign.write_bytes(b"any pickle could run code")
+    with pytest.raises(InputError, match="trust_model") as error:
+        configlib.resolve(TrackConfig, overrides=[f'model="{foreign}"'])
+    assert error.value.field == "model"
+    assert configlib.resolve(TrackConfig, overrides=[f'model="{foreign}"', "trust_model=true"]).trust_model

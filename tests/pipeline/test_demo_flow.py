@@ -57,9 +57,10 @@ def test_run_folder_has_every_part(first_run):
                  "episodes/grasps-cylinder-side-00.mcap", "tables/grasps.parquet", "tables/grasp_sequences.parquet",
                  "rerun/grasps.rrd", "tables/grasp_summary.parquet", "rerun/grasp_results.rrd"):
         assert (first_run / part).is_file(), part
-    assert {path.name for path in (first_run / "models").iterdir()} == {
+    assert {path.name for path in (first_run / "models").glob("*.joblib")} == {
         f"demo-{name}.joblib" for name in ("multi_expert", "regression", "physics", "static", "constant_velocity")} | {
         "stability-adaboost-tactile_joints.joblib"}
+    assert all(path.with_name(path.name + ".json").is_file() for path in (first_run / "models").glob("*.joblib"))
     steps = pd.read_parquet(first_run / "tables" / "push_steps.parquet")
     assert sorted(steps["trial"].unique()) == [FIRST_ID + k for k in range(4)] + [TRACK_ID]  # and the filmed push, tracked
     assert steps.groupby("trial").size().tolist() == [151] * 5

@@ -8,12 +8,14 @@ import pandas as pd
 import pytest
 
 from schemas.errors import InputError
+from stages.common.model_files import load_model
 from stages.common.parquet_io import read_table
 from stages.push import evaluate as evaluate_stage
 from stages.push.baselines import StaticPredictor
 from stages.push.evaluate import fit_model, predict_push, summarise_push
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
+from stages.push.predictor import PushPredictor
 from stages.push.simulate import simulate_batch
 from stages.push.trials import load_trials
 from stages.push.world import WorldParams
@@ -60,8 +62,28 @@ def test_model_stage_keeps_the_predictor_fitted_on_every_training_trial(tmp_path
     inputs = {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]}
     fit_model(tmp_path, inputs, experiment="small", predictor="constant_velocity", pool_trials=None,
               finger_radius=0.01, train_dataset="train")
-    model = joblib.load(tmp_path / "models" / "small-constant_velocity.joblib")
+    path = tmp_path / "models" / "small-constant_velocity.joblib"
+    model = load_model(path, expected=PushPredictor)
     assert model.n_train_trials_ == 4
+
+
+def test_a_model_file_dexter_did_not_write_loads_only_if_trusted(tmp_path, tables):
+    inputs = {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]}
+    fit_model(tmp_path, inputs, experiment="small", predictor="static", pool_trials=None, finger_radius=0.01,
+              train_dataset="train")
+    path = tmp_path / "models" / "small-static.joblib"
+    foreign = tmp_path / "foreign.joblib"
+    joblib.dump(load_model(path), foreign)  # the same model, written by someone else
+    with pytest.raises(InputError, match="trust_model=true") as error:
+        load_model(foreign)
+    assert error.value.field == "model" and "foreign.joblib" in str(error.value)
+    assert load_model(foreign, trust=True).n_train_trials_ == 4
+    with open(path, "ab") as handle:  # changed after it was written
+        handle.write(b"\0")
+    with pytest.raises(InputError, match="digest differs"):
+        load_model(path)
+    with pytest.raises(InputError, match="not the model asked for"):
+        load_model(foreign, trust=True, expected=dict)
 
 
 def test_transfer_tests_on_the_other_data_set_and_its_object(tmp_path, tables):
