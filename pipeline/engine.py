@@ -10,13 +10,13 @@ from __future__ import annotations
 import contextlib
 import datetime
 import logging
-import os
 from pathlib import Path
 from typing import Any
 
 from pipeline import config as configlib
 from pipeline.flows import get_flow
 from pipeline.home import configure_prefect
+from pipeline.prefect_server import flow_server
 from pipeline.run_folder import prepare_run_folder
 
 configure_prefect()
@@ -68,7 +68,7 @@ def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, fr
     resolved = configlib.to_dict(configlib.resolve_dict(get_flow(flow_name).config, config))
     prepare_run_folder(out, flow_name, resolved, existing, from_dir)
     task_runner = make_task_runner(runner, workers)
-    with _prefect_log_in(out / "logs", verbose), _one_server_for_local_workers(runner):
+    with _prefect_log_in(out / "logs", verbose), flow_server(runner):
         result = dexter_flow.with_options(task_runner=task_runner)(
             flow_name, config, str(out), str(from_dir) if from_dir else None, runner,
             show_progress, verify_cache)
@@ -113,25 +113,3 @@ def _prefect_log_in(folder: Path, verbose: bool):
             handler.removeFilter(quiet)
         logging.getLogger("prefect").removeHandler(log_file)
         log_file.close()
-
-
-@contextlib.contextmanager
-def _one_server_for_local_workers(runner: str):
-    """Let a local dask cluster's workers report to the flow's temporary Prefect server.
-
-    Without a `PREFECT_API_URL`, every worker process would start a temporary server of its own,
-    which made a small run on 2 workers take 38 s instead of 20 s. The flow's server is started
-    first and its address is put in the environment that the worker processes inherit.
-    """
-    if runner != "dask" or os.environ.get("PREFECT_API_URL"):
-        yield
-        return
-    from prefect.server.api.server import SubprocessASGIServer
-
-    server = SubprocessASGIServer()  # the one the flow's own client uses
-    server.start()
-    os.environ["PREFECT_API_URL"] = server.api_url
-    try:
-        yield
-    finally:
-        del os.environ["PREFECT_API_URL"]

@@ -1,5 +1,10 @@
 import os
 import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
 import pytest
 
@@ -53,3 +58,20 @@ def test_serve_without_a_server_says_what_to_start(capsys, monkeypatch):
     monkeypatch.delenv("PREFECT_API_URL", raising=False)
     assert main(["serve", "demo", "--cron", "0 3 * * *"]) == 2
     assert "prefect server start" in capsys.readouterr().err
+
+
+def test_a_killed_run_leaves_no_server_holding_its_output(tmp_path):
+    command = [str(Path(sys.executable).parent / "dexter"), "run", "push-sim", "--out", str(tmp_path / "run"), "--quiet",
+               "--set", "trials=40", "--set", "batch_size=1"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=os.environ.copy())
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "run" / "tables").glob("*")) and not (tmp_path / "run" / "episodes").exists():
+        assert time.monotonic() < deadline and process.poll() is None
+        time.sleep(0.1)
+    time.sleep(2.0)  # the server is up once the run folder is
+    process.kill()  # dexter alone, as `kill -9 PID` does: not its process group
+    process.wait()
+    done = threading.Event()
+    reader = threading.Thread(target=lambda: (process.stdout.read(), done.set()), daemon=True)
+    reader.start()
+    assert done.wait(timeout=30), "something dexter started still holds its output open"
