@@ -40,9 +40,12 @@ def resolve(config_class: type, config_file: Path | None = None, overrides: list
     return _validated(_build(config_class, values, prefix="", source=config_file))
 
 
-def resolve_dict(config_class: type, values: dict[str, Any]) -> Any:
-    """Build a config instance from an already-parsed dict (e.g. a stored manifest config)."""
-    return _validated(_build(config_class, values, prefix="", source=None))
+def resolve_dict(config_class: type, values: dict[str, Any], validate: bool = True) -> Any:
+    """Build a config instance from an already-parsed dict (e.g. a stored manifest config); with
+    `validate` False, the types and ranges are checked but not the flow's own checks (which may
+    load meshes or scan data sets)."""
+    config = _build(config_class, values, prefix="", source=None)
+    return _validated(config) if validate else config
 
 
 def _validated(config: Any) -> Any:

@@ -65,7 +65,7 @@ def run_flow(flow_name: str, config: dict[str, Any], out: Path | None = None, fr
             `logs/prefect.log`.
     """
     out = Path(out) if out else default_out_dir(flow_name)
-    resolved = configlib.to_dict(configlib.resolve_dict(get_flow(flow_name).config, config))
+    resolved = configlib.to_dict(configlib.resolve_dict(get_flow(flow_name).config, config, validate=False))
     prepare_run_folder(out, flow_name, resolved, existing, from_dir)
     task_runner = make_task_runner(runner, workers)
     with _prefect_log_in(out / "logs", verbose), flow_server(runner):
