@@ -59,7 +59,7 @@ def test_a_missing_or_broken_mesh_exits_2_naming_it(tmp_path, capsys):
     assert "broken.urdf" in capsys.readouterr().err
 
 
-def test_killed_run_resumes_without_redoing_finished_batches(tmp_path):
+def test_killed_run_resumes_without_redoing_finished_batches(tmp_path, monkeypatch):
     out = tmp_path / "run"
     overrides = ["trials=6", "batch_size=1", "seed=11"]
     command = [str(Path(sys.executable).parent / "dexter"), "run", "push-sim", "--out", str(out), "--quiet",
@@ -82,6 +82,11 @@ def test_killed_run_resumes_without_redoing_finished_batches(tmp_path):
     assert len(simulated) == 6
     assert sum(stage["cache_hit"] for stage in simulated.values()) == finished
     assert stages["extract"]["summary"]["trials"] == 6
+    monkeypatch.setenv("DEXTER_HOME", str(tmp_path / "fresh-home"))  # nothing cached: the run uninterrupted
+    whole = run_flow("push-sim", push_sim_config(*overrides), tmp_path / "whole", show_progress=False)
+    for name in [*(f"episodes/{p.name}" for p in (whole / "episodes").glob("*.mcap")), "tables/push_steps.parquet",
+                 "tables/trials.parquet"]:
+        assert (out / name).read_bytes() == (whole / name).read_bytes(), name
 
 
 def test_a_run_file_damaged_in_place_is_computed_again_not_served_from_the_cache(tmp_path):
