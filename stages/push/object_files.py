@@ -45,6 +45,8 @@ def read_obj(path: Path, scale=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray]
                 index = [int(p.split("/")[0]) for p in parts[1:]]
                 index = [i - 1 if i > 0 else len(vertices) + i for i in index]
                 faces += [[index[0], index[k], index[k + 1]] for k in range(1, len(index) - 1)]
+    except InputError:
+        raise
     except (ValueError, IndexError) as error:
         raise InputError(f"not a readable OBJ mesh ({error})", source=path, field="object") from None
     if len(vertices) < 4 or not faces:

@@ -86,7 +86,7 @@ def test_a_mesh_no_solid_could_have_is_refused_naming_the_file(tmp_path, content
     path.write_text(content)
     with pytest.raises(InputError, match=words) as error:
         load_object(str(path))
-    assert "thing.obj" in str(error.value)
+    assert str(error.value).count("thing.obj") == 1  # named once, in one line
 
 
 @pytest.mark.parametrize("mass, field", [('<mass/>', "inertial/mass/value"), ('<mass value="-1"/>', "inertial/mass/value"),
