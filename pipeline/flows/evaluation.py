@@ -11,7 +11,7 @@ from stages.push.evaluate import fit_model, predict_push, summarise_push, traini
 
 
 def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment: str, **design) -> dict[str, Path]:
-    """predict[PREDICTOR@N] for every predictor and training-set size and model[PREDICTOR] for every
+    """predict[PREDICTOR@N] for every predictor and training-set size and the model of every
     predictor, fanned out over the runner's workers (`predictions`); then evaluate. Returns the
     models' and evaluate's outputs (`models/EXPERIMENT-PREDICTOR.joblib`, the tables and figures)."""
     parts = predictions(ctx, tables, experiment=experiment, **design)
@@ -34,8 +34,9 @@ def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, pr
                 train_dataset: str, test_dataset: str | None = None, settings: dict | None = None,
                 rerun_trials: int = 3, blueprint: dict | None = None, tag: str = "",
                 one_step: bool = False, horizon_trials: int = 3) -> Predictions:
-    """predict[TAG PREDICTOR@N] for every predictor and training-set size and model[TAG PREDICTOR] for
-    every predictor. `train_sizes` None means every training trial; the Rerun recording shows the
+    """predict[TAG PREDICTOR@N] for every predictor and training-set size and, for cross-validation,
+    model[TAG PREDICTOR] for every predictor (a transfer experiment's largest predict stage keeps
+    its model instead). `train_sizes` None means every training trial; the Rerun recording shows the
     largest size. A `tag` keeps the stages and parts of two experiments of one flow apart; with
     `one_step`, the predict stages also measure the one-step planar change; the first
     `horizon_trials` test pushes of each fold also give their h-step errors (`stages.push.horizons`)."""
@@ -54,15 +55,20 @@ def predictions(ctx: RunContext, tables: dict[str, Path], *, experiment: str, pr
     design |= {"one_step": True} if one_step else {}
     # The largest (slowest) parts first, so that the workers finish together.
     parts = [(name, size) for size in sizes for name in predictors]
+    # A transfer experiment's largest predict stage learns from the whole pool, as `model` would:
+    # it keeps that model instead of a model stage fitting it again.
+    transfer = test_dataset is not None
     predicted = [ctx.submit(f"predict[{tag}{name}@{size}]", predict_push,
                             {**own(name), **design, "pool_trials": size, "n_points": n_points, "seed": seed,
                              "horizon_trials": horizon_trials,
-                             "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint},
+                             "rerun_trials": rerun_trials if size == sizes[0] else 0, "blueprint": blueprint,
+                             **({"keep_model": True} if transfer and size == sizes[0] else {})},
                             inputs) for name, size in parts]
-    models = [ctx.submit(f"model[{tag}{name}]", fit_model, {**own(name), "pool_trials": sizes[0]}, inputs)
-              for name in predictors]
+    models = [] if transfer else [ctx.submit(f"model[{tag}{name}]", fit_model, {**own(name), "pool_trials": sizes[0]},
+                                             inputs) for name in predictors]
     outputs = ctx.wait(predicted, label="predict")
-    fitted = {rel: path for output in ctx.wait(models, label="model") for rel, path in output.items()}
+    fitted = {rel: path for output in [*outputs, *(ctx.wait(models, label="model") if models else [])]
+              for rel, path in output.items() if rel.startswith("models/")}
     return Predictions(
         models=fitted,
         errors=[path for output in outputs for rel, path in output.items() if rel.startswith("parts/errors-")],

@@ -86,7 +86,7 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
                  n_points: int, seed: int, finger_radius: float, folds: int = 10,
                  train_dataset: str = DEFAULT_DATASET, test_dataset: str | None = None,
                  settings: dict | None = None, rerun_trials: int = 0, blueprint: dict | None = None,
-                 tag: str = "", one_step: bool = False, horizon_trials: int = 0) -> dict:
+                 tag: str = "", one_step: bool = False, horizon_trials: int = 0, keep_model: bool = False) -> dict:
     """Stage `predict[PREDICTOR@N]`: one predictor at one training-set size, over every fold.
 
     Writes `parts/errors-PREDICTOR@N.parquet` (a `prediction_errors` row per test push),
@@ -95,7 +95,9 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
     `parts/onestep-PREDICTOR@N.parquet` (every test step's one-step planar change, true and
     predicted: `stages.push.one_step`), and if `horizon_trials`, `parts/horizons-PREDICTOR@N.parquet`
     (the h-step errors of that many test pushes per fold: `stages.push.horizons`). A `tag`
-    prefixes these names, so that a flow with two experiments keeps both.
+    prefixes these names, so that a flow with two experiments keeps both. With `keep_model`, a
+    transfer experiment's one model, learned from the whole pool, is also kept as `fit_model`
+    keeps it (`models/EXPERIMENT-PREDICTOR.joblib`), so that it is not fitted twice.
 
     Args:
         inputs: the `push_steps` and `trials` tables.
@@ -108,6 +110,8 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
         n_points: points sampled in each object model for the metric.
         settings: constructor keyword arguments per predictor name.
     """
+    if keep_model and test_dataset is None:
+        raise ValueError("keep_model is for transfer experiments, whose one model learns from the whole pool")
     train_all, test_all = _datasets(inputs, train_dataset, test_dataset)
     train_all = train_all[:pool_trials]
     pool = len(train_all)
@@ -121,6 +125,8 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
     with recording as rec:
         for fold, train, test in splits:
             model = make_predictor(predictor, finger_radius, settings).fit(train)
+            if keep_model:
+                save_model(model, out_dir / "models" / f"{experiment}-{predictor}.joblib")
             for index, trial in enumerate(test):
                 predicted = model.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
                 truth = trial.T_world_object_true
@@ -148,7 +154,7 @@ def predict_push(out_dir: Path, inputs: dict, *, experiment: str, predictor: str
     with AtomicFile(out_dir / "parts" / f"curves-{name}.npy") as out:
         np.save(out.file, _padded(curves))
     return {"test_pushes": len(errors), "E_av_norm": round(float(errors["E_av_norm"].mean()), 4),
-            "violations": int(errors["violations"].sum())}
+            "violations": int(errors["violations"].sum()), **(model.chosen_settings() if keep_model else {})}
 
 
 def fit_model(out_dir: Path, inputs: dict, *, experiment: str, predictor: str, pool_trials: int | None,
