@@ -60,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--workers", type=int, default=2, help="workers for threads and dask (default 2)")
     run.add_argument("--quiet", action="store_true", help="no progress bars")
     run.add_argument("--verbose", action="store_true",
-                     help="Prefect's log on the console too (it is always kept in the run's logs/prefect.log)")
+                     help="Prefect's log on the console too (the run folder keeps it in logs/prefect.log)")
     run.add_argument("--verify-cache", action="store_true",
                      help="re-read cached outputs and check their digests before use (default: sizes only)")
     existing = run.add_mutually_exclusive_group()
