@@ -5,7 +5,10 @@ its convex hull, as it does for any dynamic mesh); a URDF is loaded by pybullet 
 visual (or collision) mesh gives the geometry Dexter shows and measures. A file that is missing or
 cannot be read, or describes no solid a table could hold — coordinates that are not finite 3-D
 points, a flat mesh, one larger than `MAX_EXTENT` (a mesh in millimetres, say), a mass that is
-not a positive number — is an `InputError` naming the file.
+not a positive number, a centre of mass outside the mesh's bounds — is an `InputError` naming the
+file and the field. Of a URDF's inertial, pybullet takes the mass and the centre of mass (the
+inertial origin); the inertia tensor it computes from the collision shape (`loadURDF` without
+`URDF_USE_INERTIA_FROM_FILE`), so the file's tensor is not read.
 """
 
 from __future__ import annotations
@@ -111,6 +114,13 @@ def read_urdf(path: Path) -> dict:
     value = DEFAULT_MASS if mass is None else _numbers(mass.get("value", ""), 1, path, "inertial/mass/value")[0]
     if not value > 0:
         raise InputError(f"must be a positive mass in kg, got {value}", source=path, field="inertial/mass/value")
+    inertial_origin = link.find("inertial/origin")
+    if inertial_origin is not None:
+        _numbers(inertial_origin.get("rpy", "0 0 0"), 3, path, "inertial/origin/rpy")
+        centre = np.array(_numbers(inertial_origin.get("xyz", "0 0 0"), 3, path, "inertial/origin/xyz"))
+        if (centre < vertices.min(axis=0)).any() or (centre > vertices.max(axis=0)).any():
+            raise InputError(f"the centre of mass {centre.round(4).tolist()} m lies outside the mesh's bounds",
+                             source=path, field="inertial/origin/xyz")
     return {"vertices": vertices, "faces": faces, "color": tuple(rgba[:3]), "mass": value}
 
 

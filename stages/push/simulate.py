@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from schemas.errors import InputError
 from stages.common import se3
 from stages.common.bullet import pybullet
 from stages.common.mcap_io import RecordingWriter
@@ -65,13 +66,17 @@ def simulate_batch(out_dir: Path, inputs: dict, *, batch: int, trials: list[int]
 
     Returns:
         Counts for the manifest.
+
+    Raises:
+        InputError: the finger touched the object in none of the batch's pushes, naming the
+            object: its tables would teach a model nothing about pushing.
     """
     params = _params(WorldParams, world)
     camera_params = _params(CameraParams, camera or {})
     prefix = "" if dataset == DEFAULT_DATASET else f"{dataset}-"
     path = out_dir / "episodes" / f"{prefix}batch-{batch:04d}.mcap"
     path.parent.mkdir(parents=True, exist_ok=True)
-    frames, sim, current = 0, None, None
+    frames, touched, sim, current = 0, 0, None, None
     with RecordingWriter(path) as rec:
         rec.metadata("batch", {"batch": str(batch), "dataset": dataset, "object": object, "family": family,
                                "seed": str(seed), "world": json.dumps(asdict(params)),
@@ -84,12 +89,18 @@ def simulate_batch(out_dir: Path, inputs: dict, *, batch: int, trials: list[int]
                     if sim is not None:
                         sim.close()
                     sim, current = PushWorld(load_object(name), params, friction_seed=seed, camera=camera_params), name
-                frames += _simulate_trial(sim, rec, trial, batch, dataset, name, family, seed,
-                                          _params(NoiseParams, noise), start_region)
+                trial_frames, trial_touched = _simulate_trial(sim, rec, trial, batch, dataset, name, family, seed,
+                                                              _params(NoiseParams, noise), start_region)
+                frames += trial_frames
+                touched += trial_touched
         finally:
             if sim is not None:
                 sim.close()
-    return {"trials": len(trials), "steps": len(trials) * (int(TRIAL_SECONDS * SAMPLE_HZ) + 1), "frames": frames}
+    if trials and not touched:
+        raise InputError(f"the finger touched the object in none of {len(trials)} pushes (family '{family}'): "
+                         "is it too small or too flat for the finger to reach?", source=object, field="object")
+    return {"trials": len(trials), "steps": len(trials) * (int(TRIAL_SECONDS * SAMPLE_HZ) + 1), "frames": frames,
+            "touched": touched}
 
 
 def _trial_object(object: str, flange_angles: list[float] | None, seed: int, trial: int) -> str:
@@ -103,7 +114,8 @@ def _trial_object(object: str, flange_angles: list[float] | None, seed: int, tri
 
 
 def _simulate_trial(sim: PushWorld, rec: RecordingWriter, trial: int, batch: int, dataset: str, object: str,
-                    family: str, seed: int, noise: NoiseParams, start_region: float) -> int:
+                    family: str, seed: int, noise: NoiseParams, start_region: float) -> tuple[int, bool]:
+    """Simulate and record one trial; its camera frame count and whether the finger touched the object."""
     model = sim.model
     # Separate streams: the noise settings never change which pushes the world makes.
     world_seed, noise_seed = trial_seed(seed, trial).spawn(2)
@@ -122,6 +134,7 @@ def _simulate_trial(sim: PushWorld, rec: RecordingWriter, trial: int, batch: int
     if camera is not None:
         _record_camera_setup(rec, sim, t0, T_start)
     ticks_per_sample = tick_hz // SAMPLE_HZ
+    touched = False
     for tick in range(int(TRIAL_SECONDS * tick_hz) + 1):
         t = tick / tick_hz
         image = None
@@ -134,12 +147,12 @@ def _simulate_trial(sim: PushWorld, rec: RecordingWriter, trial: int, batch: int
         if image is not None:
             rec.image("/camera/image", t_ns, tick, image, "camera", "jpeg", camera.params.jpeg_quality)
         if tick % ticks_per_sample == 0:
-            _record_step(rec, sim, trial, tick // ticks_per_sample, t_ns, tracker)
+            touched |= _record_step(rec, sim, trial, tick // ticks_per_sample, t_ns, tracker)
     rec.metadata(f"trial/{trial:06d}", {"trial": str(trial), "batch": str(batch), "dataset": dataset, "object": object,
                                         "family": family, "seed": str(seed), "start_ns": str(t0),
                                         "end_ns": str(t0 + round(TRIAL_SECONDS * 1e9)),
                                         "steps": str(int(TRIAL_SECONDS * SAMPLE_HZ) + 1)})
-    return int(TRIAL_SECONDS * tick_hz) + 1 if camera is not None else 0
+    return (int(TRIAL_SECONDS * tick_hz) + 1 if camera is not None else 0), touched
 
 
 def _advance(sim: PushWorld, substeps: int) -> np.ndarray | None:
@@ -208,7 +221,8 @@ def _perturb(quat_xyzw: np.ndarray, rotvec: np.ndarray) -> np.ndarray:
 
 
 def _record_step(rec: RecordingWriter, sim: PushWorld, trial: int, step: int, t_ns: int,
-                 tracker: TrackerNoise) -> None:
+                 tracker: TrackerNoise) -> bool:
+    """Record one step's poses and contact; whether finger and object touch."""
     position, quat = sim.object_pos_quat()
     position_error, rotation_error = tracker.sample()
     noisy_position = position + position_error
@@ -216,5 +230,7 @@ def _record_step(rec: RecordingWriter, sim: PushWorld, trial: int, step: int, t_
     rec.pose("/finger/pose", t_ns, step, sim.finger_position(), np.array([0.0, 0.0, 0.0, 1.0]))
     rec.pose("/object/pose", t_ns, step, noisy_position, noisy_quat)
     rec.pose("/object/pose_true", t_ns, step, position, quat)
-    rec.json("/push/contact", t_ns, step, {"trial": trial, "step": step, "in_contact": sim.in_contact(),
+    in_contact = sim.in_contact()
+    rec.json("/push/contact", t_ns, step, {"trial": trial, "step": step, "in_contact": in_contact,
                                            "finger_object_distance": float(sim.finger_object_distance())})
+    return in_contact

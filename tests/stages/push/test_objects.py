@@ -90,7 +90,11 @@ def test_a_mesh_no_solid_could_have_is_refused_naming_the_file(tmp_path, content
 
 
 @pytest.mark.parametrize("mass, field", [('<mass/>', "inertial/mass/value"), ('<mass value="-1"/>', "inertial/mass/value"),
-                                         ('<mass value="0.2"/>', None)])
+                                         ('<mass value="0.2"/>', None),
+                                         ('<origin xyz="0 0 nan"/><mass value="0.2"/>', "inertial/origin/xyz"),
+                                         ('<origin xyz="0 0 0.5"/><mass value="0.2"/>', "inertial/origin/xyz"),
+                                         ('<origin xyz="0 0 0" rpy="0 0"/><mass value="0.2"/>', "inertial/origin/rpy"),
+                                         ('<origin xyz="0.01 0 0"/><mass value="0.2"/>', None)])
 def test_a_urdf_mass_must_be_a_positive_number(tmp_path, mass, field):
     (tmp_path / "cube.obj").write_text(CUBE)
     path = tmp_path / "cube.urdf"

@@ -40,6 +40,16 @@ def test_same_seed_gives_identical_recordings_and_tables(tmp_path):
     assert other.read_bytes() != first.read_bytes()
 
 
+def test_a_batch_whose_pushes_never_touch_the_object_stops_naming_it(tmp_path, monkeypatch):
+    summary = simulate_batch(tmp_path / "a", {}, batch=0, trials=[0], object="box", family="random", seed=0,
+                             world=asdict(WorldParams()), noise=asdict(NoiseParams()))
+    assert summary["touched"] == 1
+    monkeypatch.setattr(PushWorld, "in_contact", lambda self: False)
+    with pytest.raises(InputError, match="touched the object in none of 2 pushes") as error:
+        simulate(tmp_path / "b", trials=(0, 1))
+    assert error.value.source == "box" and error.value.field == "object"
+
+
 def test_two_recordings_of_one_trial_id_are_refused_not_merged(tmp_path):
     first, second = simulate(tmp_path / "a", trials=(0,)), simulate(tmp_path / "b", trials=(0,), seed=1)
     with pytest.raises(InputError, match="trial 0 is also in batch-0000.mcap") as error:
