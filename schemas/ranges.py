@@ -33,4 +33,7 @@ Positive = Annotated[float, Range(gt=0)]
 NonNegative = Annotated[float, Range(ge=0)]
 Fraction = Annotated[float, Range(ge=0, le=1)]
 PositiveInt = Annotated[int, Range(ge=1)]
+# A Coulomb friction coefficient: no pair of materials a robot handles has one above 10 (rubber on
+# rubber is about 1–2), and far above it the solver's contacts stop meaning anything.
+Friction = Annotated[float, Range(ge=0, le=10)]
 NonNegativeInt = Annotated[int, Range(ge=0)]

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemas.ranges import NonNegative, Positive, PositiveInt
+from schemas.ranges import Friction, NonNegative, Positive, PositiveInt
 
 from stages.common import se3
 from stages.common.bodies import object_shapes
@@ -29,9 +29,9 @@ PHYSICS_HZ = 240
 class GraspWorldParams:
     """Physical parameters of the grasp world (SI units) and how the fingers close."""
 
-    finger_friction: NonNegative = 0.8  # rubber pads on plastic
-    table_friction: NonNegative = 0.5
-    object_friction: NonNegative = 1.0  # combined with the other body's by product
+    finger_friction: Friction = 0.8  # rubber pads on plastic
+    table_friction: Friction = 0.5
+    object_friction: Friction = 1.0  # combined with the other body's by product
     object_mass_scale: Positive = 1.0  # the object's true mass, × its model's
     object_com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, object frame: its true centre of mass
     close_speed: Positive = 0.6  # rad/s of every finger joint while closing

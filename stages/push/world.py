@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.ranges import Fraction, NonNegative, Positive, PositiveInt, Range
+from schemas.ranges import Fraction, Friction, Positive, Range
 
 from stages.common import se3
 from stages.common.bodies import object_shapes
@@ -38,18 +38,18 @@ class WorldParams:
     that varies over the table by ±30 % and a centre of mass 1 cm off the geometric centre.
     """
 
-    ground_friction: NonNegative = 0.45
+    ground_friction: Friction = 0.45
     # relative amplitude of the friction field over the table
     ground_friction_variation: Annotated[float, Range(ge=0, lt=1)] = 0.3
-    finger_friction: NonNegative = 0.3
-    spinning_friction: NonNegative = 0.001
-    rolling_friction: NonNegative = 0.0
+    finger_friction: Friction = 0.3
+    spinning_friction: Friction = 0.001
+    rolling_friction: Friction = 0.0
     restitution: Fraction = 0.0
-    mass_scale: Positive = 1.0
+    mass_scale: Annotated[float, Range(gt=0, le=1000)] = 1.0
     com_offset: tuple[float, float, float] = (0.008, 0.006, 0.0)  # m, object frame: mass from the solid's centre
-    finger_radius: Positive = 0.01
+    finger_radius: Annotated[float, Range(gt=0, le=0.1)] = 0.01  # m: a wider tip is a paddle, not a finger
     finger_max_force: Positive = 200.0  # newtons: the arm is position-controlled and strong
-    solver_iterations: PositiveInt = 150
+    solver_iterations: Annotated[int, Range(ge=1, le=10000)] = 150
 
 
 class PushWorld:
