@@ -5,7 +5,9 @@ Each HDF5 file is one push of a flat object over a surface by a cylindrical tip:
 (time, fx N, fy N, torque N·m) at the tip. The file name carries the push: surface, shape,
 acceleration `a`, velocity `v` (mm/s), contact parameter `i`, side/position `s` and angle `t` (rad).
 A file that cannot be read, or whose data sets do not have that form, is an `InputError` naming the
-file and the data set.
+file and the data set. So is a pose that jumps between two consecutive samples further than a
+pushed object or the tip can move (`MAX_JUMP`, `MAX_TURN`): HDF5 keeps no checksum of its data,
+and a damaged sample is otherwise imported as a real motion.
 """
 
 from __future__ import annotations
@@ -22,6 +24,10 @@ from schemas.errors import InputError
 FILE_NAME = re.compile(r"^motion_surface=(?P<surface>[a-z0-9]+)_shape=(?P<shape>[a-z0-9]+)_a=(?P<a>[-0-9.e]+)"
                        r"_v=(?P<v>[-0-9.e]+)_i=(?P<i>[-0-9.e]+)_s=(?P<s>[-0-9.e]+)_t=(?P<t>[-0-9.e]+)\.h5$")
 DATA_SETS = ("object_pose", "tip_pose", "ft_wrench")
+# Between two consecutive motion-capture samples no push of the data set moves more than 1 mm or
+# turns more than 0.02 rad; twenty times that is a damaged sample, not a motion.
+MAX_JUMP = 0.02  # m
+MAX_TURN = 0.3  # rad
 TIP_RADIUS = 0.0047
 """m: the pushing tip's radius (the data set's `tip.obj`)."""
 
@@ -83,12 +89,25 @@ def read_mit_push(path: str | Path) -> MitPush:
                 order = np.argsort(rows[:, 0], kind="stable")
                 reordered += int((order != np.arange(len(rows))).sum()) if key == "object_pose" else 0
                 arrays[key] = rows[order]
+                if key != "ft_wrench":
+                    _check_continuous(arrays[key], path, key)
     except OSError as error:  # not HDF5, truncated, or unreadable
         raise InputError(f"not a readable HDF5 file ({error})", source=path) from None
     objects, tip = arrays["object_pose"], arrays["tip_pose"]
     if tip[0, 0] > objects[-1, 0] or tip[-1, 0] < objects[0, 0]:
         raise InputError("the tip's time stamps do not overlap the object's", source=path, field="tip_pose")
     return MitPush(path, name["surface"], name["shape"], name["params"], objects, tip, arrays["ft_wrench"], reordered)
+
+
+def _check_continuous(rows: np.ndarray, path: Path, key: str) -> None:
+    """Refuse a pose track (time-ordered rows) that jumps between consecutive samples."""
+    jumps = np.linalg.norm(np.diff(rows[:, 1:3], axis=0), axis=1)
+    turns = np.abs(np.angle(np.exp(1j * np.diff(rows[:, 3]))))
+    for values, limit, unit in ((jumps, MAX_JUMP, "m"), (turns, MAX_TURN, "rad")):
+        if values.max() > limit:
+            row = int(values.argmax())
+            raise InputError(f"moves {values[row]:.3g} {unit} between rows {row} and {row + 1}, more than "
+                             f"{limit:g} {unit}: a damaged sample", source=path, field=key)
 
 
 def tip_at(push: MitPush, times: np.ndarray) -> np.ndarray:

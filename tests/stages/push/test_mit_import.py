@@ -106,6 +106,20 @@ def test_missing_data_sets_and_foreign_names_are_errors_naming_them(small_set, t
         scan_mit_push(small_set, skip_bad=True)
 
 
+@pytest.mark.parametrize("column, change, words", [(1, 0.36, "moves 0.36 m between rows"),
+                                                   (3, 1.0, "rad between rows")])
+def test_a_damaged_pose_sample_is_refused_not_imported_as_a_motion(small_set, column, change, words):
+    damaged = small_set / "train" / FILES["train"][0]
+    assert read_mit_push(damaged)  # as recorded, it reads
+    with h5py.File(damaged, "a") as file:
+        rows = file["object_pose"][()]
+        rows[len(rows) // 2, column] += change
+        file["object_pose"][...] = rows
+    with pytest.raises(InputError, match=words) as error:
+        read_mit_push(damaged)
+    assert error.value.field == "object_pose"
+
+
 def test_without_the_shared_folder_the_flow_says_where_to_point_it(monkeypatch, tmp_path):
     monkeypatch.setattr("pipeline.configs.SHARED_DATASETS", tmp_path / "nowhere")
     with pytest.raises(InputError, match="--set path=DIR"):
