@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from stages.common import se3
+from stages.common import metrics, se3
 from stages.push import frames
 from stages.push.kde_expert import Conditioned, ConditionalKDE, concatenate, log_density
 from stages.push.objects import ObjectModel
@@ -27,7 +27,7 @@ from stages.push.predictor import PushPredictor
 from stages.push.product_of_experts import DEFAULT_MAXITER, DEFAULT_POPSIZE, bounds_around, maximise_product
 from stages.push.trials import PushTrial, evenly
 
-# Bandwidths: the start of each fit's search (`select_bandwidths`), and the motion bandwidth that
+# Bandwidths: the start of each fit's search (`select_factors`), and the motion bandwidth that
 # bounds the optimiser's search (the paper tuned its bandwidths once by hand).
 MOTION_BANDWIDTH = (0.01, 0.01, 0.01, 0.001, 0.001, 0.001)  # rad, rad, rad, m, m, m per step
 # The shape experts judge a part's tilt and its lift or sink in a levelled frame, and leave its
@@ -45,6 +45,9 @@ CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as
 # deeper into the table.
 SHAPE_HEADINGS = 1
 BANDWIDTH_SCALES = (0.5, 1.0, 2.0)  # factors of the start bandwidths a search tries, outcome and conditioning
+BANDWIDTH_SEARCHES = ("open_loop", "likelihood", "none")
+TUNING_PUSHES = 6  # training pushes the open-loop search holds out, at most
+HELD_OUT_POINTS = 100  # points on the object a held-out push's error is measured at (Eq. 13)
 
 
 def training_samples(trial: PushTrial, finger_radius: float,
@@ -102,6 +105,10 @@ def turned_about(motion: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarr
 class ExpertPredictor(PushPredictor):
     """Predicts each step as the most probable motion under a product of experts.
 
+    The experts' bandwidths are the start ones (`CONDITIONING_BANDWIDTHS`, `OUTCOME_BANDWIDTHS`)
+    times two factors, one for every outcome bandwidth and one for every conditioning bandwidth,
+    chosen on the training pushes (`bandwidth_search`).
+
     Args:
         experts: which experts take part: ("global",) is the single expert; ("global", "local",
             "shape") the multi-expert predictor.
@@ -115,22 +122,30 @@ class ExpertPredictor(PushPredictor):
             (`turned_about`); 1, the default, keeps the pushes' own headings.
         shape_judges: what the shape experts judge: "tilt" (tilt, lift and sink,
             `SHAPE_MOTION_BANDWIDTH`) or "all" (the whole motion, `MOTION_BANDWIDTH`).
-        bandwidth_scales: factors of each expert's start bandwidths (outcome × conditioning)
-            searched by held-out log-likelihood on the training pushes (`select_bandwidths`),
-            e.g. `BANDWIDTH_SCALES`; () keeps the start. Off by default: the likeliest
-            bandwidths are the narrowest, and their product predicts worse open loop.
-        tuning_samples: samples per expert the search scores on.
+        bandwidth_search: how the factors are chosen from `bandwidth_scales`: "open_loop" by the
+            open-loop error of held-out training pushes (`select_factors`); "likelihood" per expert
+            by held-out log-likelihood of one-step motions (`select_bandwidths`; the likeliest
+            bandwidths are the narrowest, whose product predicts worse open loop); "none" keeps
+            `bandwidth_factors`.
+        bandwidth_scales: the factors a search tries (about `bandwidth_factors`).
+        bandwidth_factors: (outcome, conditioning) factors of the start bandwidths, the search's start.
+        tuning_pushes: at most this many training pushes the open-loop search holds out (a
+            quarter of the pushes when there are fewer than four times as many).
+        tuning_samples: samples per expert the likelihood search scores on.
         finger_radius: tip radius, m.
         random_state: seeds the optimiser; the same seed gives the same prediction.
 
-    Fitted attributes: `bandwidth_scales_` (per expert, the chosen outcome and conditioning
-    factors) and `bandwidth_scores_` (per expert and pair, the held-out log-likelihood per step).
+    Fitted attributes: `bandwidth_factors_` (the factors used), `bandwidth_scales_` (per expert,
+    its chosen outcome and conditioning factors) and `bandwidth_scores_` (what the search measured:
+    per candidate, the held-out open-loop error, or per expert and pair, the log-likelihood).
     """
 
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
                  maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, prior_width: float = 1.0,
-                 floor_distance: float = 8.0, shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt", bandwidth_scales=(),
-                 tuning_samples: int = 6000, finger_radius: float = 0.01, random_state=0):
+                 floor_distance: float = 8.0, shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt",
+                 bandwidth_search: str = "open_loop", bandwidth_scales=BANDWIDTH_SCALES,
+                 bandwidth_factors=(1.0, 1.0), tuning_pushes: int = TUNING_PUSHES, tuning_samples: int = 6000,
+                 finger_radius: float = 0.01, random_state=0):
         self.experts = experts
         self.n_neighbours = n_neighbours
         self.prior_distance = prior_distance
@@ -138,7 +153,10 @@ class ExpertPredictor(PushPredictor):
         self.floor_distance = floor_distance
         self.shape_headings = shape_headings
         self.shape_judges = shape_judges
+        self.bandwidth_search = bandwidth_search
         self.bandwidth_scales = bandwidth_scales
+        self.bandwidth_factors = bandwidth_factors
+        self.tuning_pushes = tuning_pushes
         self.tuning_samples = tuning_samples
         self.popsize = popsize
         self.maxiter = maxiter
@@ -158,35 +176,47 @@ class ExpertPredictor(PushPredictor):
             raise ValueError(f"experts must include 'global' and be among global, local, shape; got {self.experts}")
         if self.shape_judges not in SHAPE_JUDGES:
             raise ValueError(f"shape_judges must be one of {', '.join(SHAPE_JUDGES)}; got {self.shape_judges!r}")
+        if self.bandwidth_search not in BANDWIDTH_SEARCHES:
+            raise ValueError(f"bandwidth_search must be one of {', '.join(BANDWIDTH_SEARCHES)}; "
+                             f"got {self.bandwidth_search!r}")
         if self.shape_headings < 1:
             raise ValueError(f"shape_headings must be at least 1, got {self.shape_headings}")
+        factors, self.bandwidth_scores_ = tuple(self.bandwidth_factors), []
+        if self.bandwidth_search == "open_loop" and self.bandwidth_scales:
+            factors, self.bandwidth_scores_ = select_factors(self, trials, transfer_trials)
+        self.bandwidth_factors_ = factors
         samples = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in trials]
         transferred = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in transfer_trials]
         outcome_bandwidths = {**OUTCOME_BANDWIDTHS, "shape": SHAPE_JUDGES[self.shape_judges]}
-        self.experts_, self.bandwidth_scales_, self.bandwidth_scores_ = {}, {}, []
+        self.experts_, self.bandwidth_scales_ = {}, {}
         for name in self.experts:
             learned_from = samples if name == "global" else samples + transferred
             X, Y, groups = _stacked(learned_from, name)
             if len(Y) == 0:  # a shape expert of pushes that never touch the object: the others predict
                 continue
-            expert = ConditionalKDE(x_bandwidth=CONDITIONING_BANDWIDTHS[name], y_bandwidth=outcome_bandwidths[name],
-                                    n_neighbours=self.n_neighbours, prior_distance=self.prior_distance,
+            scales = factors
+            expert = ConditionalKDE(n_neighbours=self.n_neighbours, prior_distance=self.prior_distance,
                                     prior_width=self.prior_width, floor_distance=self.floor_distance)
-            if self.bandwidth_scales and len(np.unique(groups)) >= 2:
+            start = {"y_bandwidth": tuple(np.multiply(outcome_bandwidths[name], factors[0])),
+                     "x_bandwidth": tuple(np.multiply(CONDITIONING_BANDWIDTHS[name], factors[1]))}
+            expert.set_params(**start)
+            if self.bandwidth_search == "likelihood" and self.bandwidth_scales and len(np.unique(groups)) >= 2:
                 scores = select_bandwidths(expert, *evenly(self.tuning_samples, X, Y, groups), self.bandwidth_scales)
                 best = max(scores, key=lambda row: row["log_likelihood"])
-                self.bandwidth_scales_[name] = (best["outcome_scale"], best["conditioning_scale"])
+                scales = (factors[0] * best["outcome_scale"], factors[1] * best["conditioning_scale"])
                 self.bandwidth_scores_ += [{"expert": name, **row} for row in scores]
-                expert.set_params(y_bandwidth=tuple(np.multiply(outcome_bandwidths[name], best["outcome_scale"])),
-                                  x_bandwidth=tuple(np.multiply(CONDITIONING_BANDWIDTHS[name],
-                                                                best["conditioning_scale"])))
+                expert.set_params(y_bandwidth=tuple(np.multiply(start["y_bandwidth"], best["outcome_scale"])),
+                                  x_bandwidth=tuple(np.multiply(start["x_bandwidth"], best["conditioning_scale"])))
+            self.bandwidth_scales_[name] = scales
             self.experts_[name] = expert.fit(X, Y)
         return super().fit(trials)
 
     def chosen_settings(self) -> dict[str, float]:
-        """Per expert, the chosen factors of its start bandwidths."""
-        return {f"{name}_{kind}_scale": scales[i] for name, scales in self.bandwidth_scales_.items()
-                for i, kind in enumerate(("outcome", "conditioning"))}
+        """The chosen factors of the start bandwidths (per expert, for a likelihood search)."""
+        if self.bandwidth_search == "likelihood":
+            return {f"{name}_{kind}_scale": scales[i] for name, scales in self.bandwidth_scales_.items()
+                    for i, kind in enumerate(("outcome", "conditioning"))}
+        return {"outcome_scale": self.bandwidth_factors_[0], "conditioning_scale": self.bandwidth_factors_[1]}
 
     def predict_trajectory(self, model: ObjectModel, T_world_object_0: np.ndarray, finger: np.ndarray,
                            yaw: float | None = None) -> np.ndarray:
@@ -284,6 +314,62 @@ def select_bandwidths(expert: ConditionalKDE, X: np.ndarray, Y: np.ndarray, grou
     results = search.cv_results_
     return [{"outcome_scale": y, "conditioning_scale": x, "log_likelihood": float(results["mean_test_score"][i]),
              "sd_over_folds": float(results["std_test_score"][i])} for i, (y, x) in enumerate(pairs)]
+
+
+def select_factors(predictor: ExpertPredictor, trials: list[PushTrial], transfer_trials: list[PushTrial] = ()
+                   ) -> tuple[tuple[float, float], list[dict]]:
+    """The (outcome, conditioning) factors of the start bandwidths whose product of experts
+    predicts held-out training pushes best open loop, and every candidate's score.
+
+    Up to `tuning_pushes` of the pushes, spread evenly over them, are held out; candidates learn
+    from the rest (and the transfer pushes) and predict each held-out push from its observed start
+    along its planned finger path, scored by E_av^norm against the observed poses: the error the
+    experiments measure, which a one-step likelihood does not foresee. The search moves one factor
+    at a time, outcome then conditioning, over `bandwidth_scales` about the current factors, and
+    takes a candidate only when it beats the current one by more than the standard error of the
+    paired differences over the held-out pushes: a handful of pushes cannot tell near-equal
+    settings apart, and then the start stands. Too few pushes to hold two out (fewer than 8): the
+    start, and no scores.
+    """
+    from sklearn.base import clone
+
+    start = (float(predictor.bandwidth_factors[0]), float(predictor.bandwidth_factors[1]))
+    count = min(predictor.tuning_pushes, len(trials) // 4)
+    if count < 2:
+        return start, []
+    held = set(np.linspace(0, len(trials) - 1, count).round().astype(int).tolist())
+    learn = [t for i, t in enumerate(trials) if i not in held]
+    judged = [trials[i] for i in sorted(held)]
+    errors: dict[tuple[float, float], np.ndarray] = {}
+
+    def held_out_errors(factors: tuple[float, float]) -> np.ndarray:
+        if factors not in errors:
+            candidate = clone(predictor).set_params(bandwidth_search="none", bandwidth_factors=factors)
+            candidate.fit(learn, transfer_trials)
+            errors[factors] = np.array([held_out_error(candidate, trial) for trial in judged])
+        return errors[factors]
+
+    current = start
+    for axis in (0, 1):
+        for scale in predictor.bandwidth_scales:
+            factors = tuple(float(f * scale) if i == axis else f for i, f in enumerate(current))
+            if factors == current:
+                continue
+            gain = held_out_errors(current) - held_out_errors(factors)
+            gain = gain[np.isfinite(gain)]
+            if len(gain) > 1 and gain.mean() > gain.std(ddof=1) / np.sqrt(len(gain)):
+                current = factors
+    rows = [{"outcome_scale": f[0], "conditioning_scale": f[1], "held_out_pushes": len(judged),
+             "E_av_norm": float(np.nanmean(e)), "chosen": f == current} for f, e in errors.items()]
+    return current, rows
+
+
+def held_out_error(predictor: PushPredictor, trial: PushTrial) -> float:
+    """E_av^norm of the predictor's open-loop prediction of a push it did not learn from, from the
+    observed start along the planned finger path, against the observed poses."""
+    predicted = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
+    points = trial.model.sample_points(HELD_OUT_POINTS, np.random.default_rng(0))
+    return metrics.trajectory_errors(predicted, trial.T_world_object, points)["E_av_norm"]
 
 
 def bandwidth_likelihoods(trials: list[PushTrial], scales=BANDWIDTH_SCALES, finger_radius: float = 0.01,

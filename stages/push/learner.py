@@ -37,7 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from stages.push.contexts import PLAUSIBLE, Calibration, closest_explanation, contact_evidence, posterior_path
-from stages.push.modules import Module, fit_predictor, transferred_module
+from stages.push.modules import Module, fit_predictor, settled, transferred_module
 from stages.push.novelty import predicted_score, push_score, steady_horizon
 from stages.push.trials import PushTrial
 from stages.push.windows import window_contact, window_residuals
@@ -250,7 +250,7 @@ class SelfExtendingLearner:
         residuals, scores = [], []
         for i, trial in enumerate(module.trials):
             others = fit_predictor(module.trials[:i] + module.trials[i + 1:], module.transfer,
-                                   module.predictor.get_params())
+                                   settled(module.predictor))
             residuals.append(window_residuals(others, trial))
             scores.append(predicted_score(others, trial, steady_horizon(trial, window_contact(trial, self.finger_radius))))
         if np.isfinite(scores).any():

@@ -50,10 +50,17 @@ class Module:
     sources: tuple[str, ...] = ()
 
     def refined(self, trials: list[PushTrial]) -> "Module":
-        """The module refitted with more pushes of its context."""
+        """The module refitted with more pushes of its context, with the bandwidths it has."""
         trials = [*self.trials, *trials]
-        return Module(self.name, fit_predictor(trials, self.transfer, self.predictor.get_params()), trials,
+        return Module(self.name, fit_predictor(trials, self.transfer, settled(self.predictor)), trials,
                       self.transfer, self.origin, self.sources)
+
+
+def settled(predictor: ExpertPredictor) -> dict:
+    """A fitted predictor's parameters with the bandwidth factors its fit chose, searched no more:
+    what a refit of it, or a module transferring from it, learns with. A module's bandwidths are
+    chosen once, on its known context's pushes; a visit's few pushes could not support a search."""
+    return {**predictor.get_params(), "bandwidth_search": "none", "bandwidth_factors": predictor.bandwidth_factors_}
 
 
 def fit_predictor(trials: list[PushTrial], transfer: list[PushTrial] = (), params: dict | None = None
@@ -72,10 +79,13 @@ def train_module(name: str, trials: list[PushTrial], params: dict | None = None)
 def transferred_module(name: str, trials: list[PushTrial], sources: list[Module], params: dict | None = None
                        ) -> Module:
     """A new context's module: global expert from its own pushes, local and shape experts also
-    from every push of the `sources` modules (their own, not what they transferred in turn)."""
+    from every push of the `sources` modules (their own, not what they transferred in turn), with
+    the first source's bandwidths (`settled`)."""
     if not sources:
         raise ValueError(f"module '{name}' needs at least one module to transfer from")
     transfer = [trial for module in sources for trial in module.trials]
+    params = {**(params or {}), "bandwidth_search": "none",
+              "bandwidth_factors": sources[0].predictor.bandwidth_factors_}
     return Module(name, fit_predictor(trials, transfer, params), list(trials), transfer, "created",
                   tuple(m.name for m in sources))
 

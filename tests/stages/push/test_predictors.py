@@ -20,6 +20,7 @@ from stages.push.simulate import simulate_batch
 from stages.push.trials import load_trials
 from stages.push.world import WorldParams
 
+POOR_START = 0.05  # a factor of the start outcome bandwidths that leaves them far too narrow
 NOMINAL = WorldParams(ground_friction=0.45, ground_friction_variation=0.0, com_offset=(0.0, 0.0, 0.0))
 
 
@@ -88,7 +89,7 @@ def test_physics_baseline_receives_no_hidden_world_parameter(tmp_path, monkeypat
 
 
 def test_single_expert_recalls_a_push_it_learned_from(boxes):
-    predictor = ExpertPredictor(experts=("global",)).fit(boxes[:8])
+    predictor = ExpertPredictor(experts=("global",), bandwidth_search="none").fit(boxes[:8])
     trial = boxes[2]
     predicted = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
     static = np.repeat(trial.T_world_object[:1], len(predicted), axis=0)
@@ -96,7 +97,7 @@ def test_single_expert_recalls_a_push_it_learned_from(boxes):
 
 
 def test_multi_expert_beats_static_on_held_out_pushes(boxes):
-    predictor = ExpertPredictor().fit(boxes[:12])
+    predictor = ExpertPredictor(bandwidth_search="none").fit(boxes[:12])
     learned, static = [], []
     for trial in boxes[12:]:
         predicted = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
@@ -112,18 +113,18 @@ def test_shape_experts_do_not_hold_a_pushed_box_back(boxes):
     """The table says nothing of how far a part slides. Shape experts that judged sliding too
     held the predicted box to a quarter of what the global and local experts alone predict,
     while the finger sank into it."""
-    def travel(experts, trial):
-        predicted = ExpertPredictor(experts=experts).fit(boxes[:12]).predict_trajectory(
-            trial.model, trial.T_world_object[0], trial.finger)
-        return np.linalg.norm(predicted[-1, :2, 3] - predicted[0, :2, 3])
+    def travels(experts):
+        predictor = ExpertPredictor(experts=experts, bandwidth_search="none").fit(boxes[:12])
+        predicted = [predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
+                     for trial in boxes[12:]]
+        return [np.linalg.norm(p[-1, :2, 3] - p[0, :2, 3]) for p in predicted]
 
-    with_shape = [travel(("global", "local", "shape"), trial) for trial in boxes[12:]]
-    without = [travel(("global", "local"), trial) for trial in boxes[12:]]
+    with_shape, without = travels(("global", "local", "shape")), travels(("global", "local"))
     assert np.mean(with_shape) > 0.8 * np.mean(without) > 0.02
 
 
 def test_expert_predictions_repeat_exactly(boxes):
-    predictor = ExpertPredictor().fit(boxes[:8])
+    predictor = ExpertPredictor(bandwidth_search="none").fit(boxes[:8])
     trial = boxes[9]
     first = predictor.predict_trajectory(trial.model, trial.T_world_object[0], trial.finger)
     predictor.predict_trajectory(trial.model, boxes[8].T_world_object[0], boxes[8].finger)
@@ -183,15 +184,34 @@ def test_shape_samples_with_heading_copies_slide_every_way_alike(boxes):
     assert np.abs(y[:, 3:5].mean(axis=0)).max() < 1e-3 * np.abs(y[:, 3:5]).mean()
 
 
-def test_a_bandwidth_search_scores_every_pair_on_held_out_pushes_and_keeps_the_best(boxes):
-    predictor = ExpertPredictor(experts=("global",), bandwidth_scales=(0.5, 2.0), tuning_samples=800).fit(boxes[:6])
+def test_a_likelihood_search_scores_every_pair_on_held_out_pushes_and_keeps_the_best(boxes):
+    predictor = ExpertPredictor(experts=("global",), bandwidth_search="likelihood", bandwidth_scales=(0.5, 2.0),
+                                tuning_samples=800).fit(boxes[:6])
     scores = [row for row in predictor.bandwidth_scores_ if row["expert"] == "global"]
     assert len(scores) == 4 and all(np.isfinite(row["log_likelihood"]) for row in scores)
     best = max(scores, key=lambda row: row["log_likelihood"])
     assert predictor.bandwidth_scales_["global"] == (best["outcome_scale"], best["conditioning_scale"])
     np.testing.assert_allclose(predictor.experts_["global"].y_bandwidth_,
                                np.multiply(MOTION_BANDWIDTH, best["outcome_scale"]))
-    assert ExpertPredictor(experts=("global",)).fit(boxes[:6]).chosen_settings() == {}  # no search by default
+    unsearched = ExpertPredictor(experts=("global",), bandwidth_search="none", bandwidth_factors=(2.0, 0.5))
+    assert unsearched.fit(boxes[:6]).chosen_settings() == {"outcome_scale": 2.0, "conditioning_scale": 0.5}
+    np.testing.assert_allclose(unsearched.experts_["global"].y_bandwidth_, np.multiply(MOTION_BANDWIDTH, 2.0))
+
+
+def test_the_open_loop_search_holds_out_training_pushes_and_leaves_a_poor_start(boxes):
+    """Started at outcome bandwidths far too narrow, the search scores candidates by their open-loop
+    error on held-out training pushes and moves to a better one; the factors it reports are used."""
+    predictor = ExpertPredictor(experts=("global",), bandwidth_factors=(POOR_START, 1.0), bandwidth_scales=(8.0,),
+                                tuning_pushes=4, popsize=2, maxiter=4).fit(boxes[:12])
+    scores = {(row["outcome_scale"], row["conditioning_scale"]): row for row in predictor.bandwidth_scores_}
+    assert all(row["held_out_pushes"] == 3 for row in scores.values())  # a quarter of 12
+    start, wider = scores[(POOR_START, 1.0)], scores[(POOR_START * 8.0, 1.0)]
+    assert wider["E_av_norm"] < start["E_av_norm"]
+    assert predictor.bandwidth_factors_[0] == POOR_START * 8.0 and wider["chosen"] and not start["chosen"]
+    np.testing.assert_allclose(predictor.experts_["global"].y_bandwidth_,
+                               np.multiply(MOTION_BANDWIDTH, predictor.bandwidth_factors_[0]))
+    few = ExpertPredictor(experts=("global",), popsize=2, maxiter=4).fit(boxes[:7])  # too few to hold two out
+    assert few.bandwidth_factors_ == (1.0, 1.0) and few.bandwidth_scores_ == []
 
 
 def test_the_ablation_switches_reach_the_experts(boxes):
