@@ -17,6 +17,7 @@ import pandas as pd
 from pipeline.home import PROJECT_ROOT
 from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
+from stages.common.digests import file_digest
 from stages.common.parquet_io import read_table
 
 TEMPLATES = PROJECT_ROOT / "dashboards" / "reports"
@@ -36,6 +37,7 @@ def write_report(run_dir: Path) -> Path:
         raise InputError(f"not valid JSON ({error})", source=manifest_path) from None
     from pipeline.flows import FLOWS
 
+    check_tables(run_dir, manifest)
     spec = FLOWS.get(manifest["flow"])
     template_path = TEMPLATES / f"{(spec.template if spec and spec.template else manifest['flow'])}.md"
     template = template_path.read_text() if template_path.is_file() else "# {{flow}}\n\n{{stages}}\n\n{{config}}\n"
@@ -44,6 +46,23 @@ def write_report(run_dir: Path) -> Path:
     with AtomicFile(path) as out:
         out.file.write(text.encode())
     return path
+
+
+def check_tables(run_dir: Path, manifest: dict) -> None:
+    """Refuse to report from a table that is not what its stage wrote: the manifest keeps each
+    output's SHA-256, and a table edited or damaged with its schema intact would otherwise be
+    reported as the run's result.
+
+    Raises:
+        InputError: naming the first table whose content differs from its digest.
+    """
+    for stage in manifest.get("stages", {}).values():
+        for relative, digest in stage.get("digests", {}).items():
+            path = run_dir / relative
+            if relative.startswith("tables/") and path.is_file() and file_digest(path) != digest:
+                raise InputError("differs from what its stage wrote (its SHA-256 in manifest.json): edited or "
+                                 "damaged; run the flow again into this folder with --resume --verify-cache to restore it",
+                                 source=path, field="sha256")
 
 
 def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> str:

@@ -120,16 +120,18 @@ class RunContext:
             result = retry.submit(handle.call, str(self.cache_root)).result()
             cached = False
         placed = stagelib.materialise(self.cache_root, handle.call, result, self.out)
-        outputs = {}
+        outputs, digests = {}, {}
         for path, digest in zip(placed, result["files"].values()):
             self.digests[str(path)] = digest
             outputs[str(path.relative_to(self.out))] = path
+            digests[str(path.relative_to(self.out))] = digest
         self.manifest["stages"][handle.call.stage] = {
             "key": handle.call.key,
             "cache_hit": cached,
             "seconds": round(time.perf_counter() - handle.submitted, 4),
             "compute_seconds": result["seconds"],
             "outputs": sorted(outputs),
+            "digests": dict(sorted(digests.items())),  # SHA-256 of each output: `dexter report` checks its tables
             "summary": result["summary"],
         }
         return outputs

@@ -1,5 +1,7 @@
 """Bad input ends with exit status 2 and one line naming the bad thing, before any work starts."""
 
+import hashlib
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -84,6 +86,22 @@ def test_report_of_a_table_with_the_wrong_schema_names_file_and_field(tmp_path, 
     status, err = run_cli(capsys, "report", str(run))
     assert status == 2
     assert "push_summary.parquet" in err and "pool_trials" in err
+
+
+def test_report_refuses_a_table_that_is_not_what_its_stage_wrote(tmp_path, capsys):
+    run = tmp_path / "run"
+    (run / "tables").mkdir(parents=True)
+    table = run / "tables" / "push_results.parquet"
+    table.write_bytes(b"as the stage wrote it")
+    digest = hashlib.sha256(table.read_bytes()).hexdigest()
+    (run / "manifest.json").write_text(json.dumps({
+        "flow": "demo", "config": {}, "code_version": "x", "runner": "local",
+        "stages": {"evaluate": {"outputs": ["tables/push_results.parquet"],
+                                "digests": {"tables/push_results.parquet": digest}, "summary": {}}}}))
+    table.write_bytes(b"as someone edited it")
+    status, err = run_cli(capsys, "report", str(run))
+    assert status == 2 and len(err.splitlines()) == 1
+    assert "push_results.parquet" in err and "sha256" in err and not (run / "report.md").exists()
 
 
 def test_console_script_exit_status(tmp_path):
