@@ -698,11 +698,13 @@ class ImportMitPushConfig:
 class ImportBts3Config:
     """`import-bts3`: the BTS3 grasp stability set (BioTac SP electrodes, palm down and palm side) as
     touch recordings and `tables/touch_grasps.parquet`. `path` is the folder of its CSV files; empty,
-    the shared copy beside the project (`../shared/datasets/bts3`). A file that cannot be read stops
-    the import, unless `skip_bad`."""
+    the shared copy beside the project (`../shared/datasets/bts3`). A file that cannot be read, or
+    that holds other counts of stable and slipped grasps than the published ones, stops the import,
+    unless `skip_bad` (skip it) or, for the counts, `partial` (a part of the data set)."""
 
     path: str = ""
     skip_bad: bool = False
+    partial: bool = False
 
     def folder(self) -> Path:
         """The data set folder this config names."""
@@ -711,7 +713,7 @@ class ImportBts3Config:
     def validate(self) -> None:
         """Every file readable (or skipped); a missing folder says so."""
         _check_shared(self.path, self.folder())
-        scan_bts3(self.folder(), self.skip_bad)
+        scan_bts3(self.folder(), self.skip_bad, self.partial)
 
 
 def _check_shared(path: str, folder: Path) -> None:

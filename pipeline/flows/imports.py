@@ -39,7 +39,7 @@ def import_bts3_flow(ctx: RunContext, config: ImportBts3Config) -> None:
 
 def touch_tables(ctx: RunContext, config: ImportBts3Config) -> dict[str, Path]:
     """import-bts3 → extract-touch; returns the extraction's outputs (the tables)."""
-    files, skipped = scan_bts3(config.folder(), config.skip_bad)
+    files, skipped = scan_bts3(config.folder(), config.skip_bad, config.partial)
     recordings = ctx.run("import-bts3", import_bts3, {"skipped": sorted(skipped)}, {"files": ctx.digest_files(files)})
     return ctx.run("extract-touch", extract_touch, {},
                    {"episodes": sorted(p for p in recordings.values() if p.suffix == ".mcap")})

@@ -4,7 +4,9 @@ A Shadow hand with three BioTac SP sensors (index `ff`, middle `mf`, thumb `th`)
 objects, palm down or palm to the side; one snapshot of each sensor's 24 electrodes after closing,
 and whether the object then slipped. One CSV per orientation: columns `object`, `slipped` (1: it
 slipped) and `ff_biotac_1` … `th_biotac_24`. A file that is not of that form is an `InputError`
-naming the file, the column and, where it is one, the row.
+naming the file, the column and, where it is one, the row; so is a file that holds other counts of
+stable and slipped grasps than the published ones (`PUBLISHED`), unless a part of the data set is
+wanted: a file cut at a row boundary is well-formed, and only its counts tell.
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ ELECTRODES = 24
 ELECTRODE_COLUMNS = [f"{sensor}_biotac_{k}" for sensor in SENSORS for k in range(1, ELECTRODES + 1)]
 ORIENTATIONS = {"palmdown": "palm_down", "palmside": "palm_side"}
 """File name word → orientation."""
+PUBLISHED = {"palm_down": (667, 609), "palm_side": (603, 670)}
+"""Stable and slipped grasps of each orientation's file, as the data set's authors give them."""
 
 
 @dataclass(frozen=True)
@@ -78,11 +82,26 @@ def read_bts3(path: str | Path) -> Bts3File:
     return Bts3File(path, orientation, [str(name) for name in objects], values[:, 0] == 0.0, values[:, 1:])
 
 
-def scan_bts3(folder: str | Path, skip_bad: bool = False) -> tuple[list[Path], dict[str, str]]:
+def check_published(grasps: Bts3File) -> None:
+    """Refuse a file whose counts of stable and slipped grasps are not the published ones."""
+    counts = (int(grasps.stable.sum()), int((~grasps.stable).sum()))
+    if counts != PUBLISHED[grasps.orientation]:
+        raise InputError(f"holds {counts[0]} stable and {counts[1]} slipped grasps, the published file "
+                         f"{PUBLISHED[grasps.orientation][0]} / {PUBLISHED[grasps.orientation][1]}: truncated or "
+                         "changed? (a part of the data set imports with --set partial=true)",
+                         source=grasps.path, field="slipped")
+
+
+def scan_bts3(folder: str | Path, skip_bad: bool = False, partial: bool = False
+              ) -> tuple[list[Path], dict[str, str]]:
     """The readable BTS3 CSV files of `folder` (`biotac-*-grasps.csv`), and those skipped (file → why).
 
+    Args:
+        partial: accept files with fewer (or other) grasps than the published ones.
+
     Raises:
-        InputError: no folder or no file; an unreadable file unless `skip_bad`.
+        InputError: no folder or no file; an unreadable file, or unless `partial` one with other
+            counts than the published, unless `skip_bad`.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -93,7 +112,9 @@ def scan_bts3(folder: str | Path, skip_bad: bool = False) -> tuple[list[Path], d
     good, skipped = [], {}
     for path in files:
         try:
-            read_bts3(path)
+            grasps = read_bts3(path)
+            if not partial:
+                check_published(grasps)
         except InputError as error:
             if not skip_bad:
                 raise InputError(f"{error.reason}; skip such files with --set skip_bad=true", source=error.source,

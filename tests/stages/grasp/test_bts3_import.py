@@ -28,7 +28,7 @@ def small_set(tmp_path):
 
 
 def test_grasps_keep_their_labels_and_electrodes_through_mcap_and_parquet(small_set, tmp_path):
-    files, skipped = scan_bts3(small_set)
+    files, skipped = scan_bts3(small_set, partial=True)
     out = tmp_path / "out"
     import_bts3(out, {"files": files}, skipped=[])
     assert sorted(p.name for p in (out / "episodes").iterdir()) == ["touch-bts3-palmdown.mcap",
@@ -55,10 +55,22 @@ def test_a_truncated_file_is_named_with_its_row_and_skipped_only_when_asked(smal
     with pytest.raises(InputError, match=rf"{damaged.name}: field '\w+_biotac_\d+': row {ROWS} is not a number"):
         read_bts3(damaged)
     out = tmp_path / "run"
-    assert main(["run", "import-bts3", "--set", f"path={small_set}", "--out", str(out), "--quiet"]) == 2
+    assert main(["run", "import-bts3", "--set", f"path={small_set}", "--set", "partial=true", "--out", str(out),
+                 "--quiet"]) == 2
     assert damaged.name in capsys.readouterr().err and not out.exists()
-    files, skipped = scan_bts3(small_set, skip_bad=True)
+    files, skipped = scan_bts3(small_set, skip_bad=True, partial=True)
     assert [p.name for p in files] == ["biotac-palmside-grasps.csv"] and list(skipped) == [damaged.name]
+
+
+def test_a_file_cut_at_a_row_boundary_is_refused_by_its_published_counts(small_set, tmp_path, capsys):
+    full = BTS3 / "biotac-palmdown-grasps.csv"
+    assert scan_bts3(BTS3)[0]  # the published files pass as they are
+    with pytest.raises(InputError, match="holds 1[0-9] stable and 1?[0-9] slipped grasps, the published file "
+                                         "667 / 609") as error:
+        scan_bts3(small_set)
+    assert error.value.field == "slipped" and "biotac-palm" in error.value.source
+    assert main(["run", "import-bts3", "--set", f"path={small_set}", "--out", str(tmp_path / "run"), "--quiet"]) == 2
+    assert "partial=true" in capsys.readouterr().err and full.is_file()
 
 
 def test_a_missing_column_or_a_label_not_0_or_1_is_named(small_set):
@@ -82,7 +94,7 @@ def test_the_import_flow_writes_recordings_tables_and_a_report(small_set, tmp_pa
     from pipeline import config as configlib
     from pipeline.engine import run_flow
 
-    config = configlib.to_dict(configlib.resolve(ImportBts3Config, overrides=[f"path={small_set}"]))
+    config = configlib.to_dict(configlib.resolve(ImportBts3Config, overrides=[f"path={small_set}", "partial=true"]))
     out = run_flow("import-bts3", config, tmp_path / "run", show_progress=False)
     assert len(pd.read_parquet(out / "tables" / "touch_grasps.parquet")) == 2 * ROWS
     assert (out / "rerun" / "touch.rrd").is_file() and f"| all | {2 * ROWS} |" in (out / "report.md").read_text()
@@ -94,7 +106,7 @@ def test_grasp_real_runs_every_protocol_and_beats_chance_on_real_touch(small_set
     from pipeline.engine import run_flow
 
     config = configlib.to_dict(configlib.resolve(GraspRealConfig, overrides=[
-        f"path={small_set}", "folds=3", "classifiers=[svm,klr]", "orientations=[both]"]))
+        f"path={small_set}", "partial=true", "folds=3", "classifiers=[svm,klr]", "orientations=[both]"]))
     out = run_flow("grasp-real", config, tmp_path / "run", show_progress=False)
     summary = pd.read_parquet(out / "tables" / "touch_summary.parquet")
     assert len(summary) == 2 * 2 * 2 and (summary["folds"] == 3).all()  # protocols x classifiers x features
@@ -110,7 +122,7 @@ def test_grasp_real_runs_every_protocol_and_beats_chance_on_real_touch(small_set
 def test_objects_protocol_never_tests_on_an_object_it_trained_on(small_set, tmp_path):
     from stages.grasp.evaluate_touch import touch_splits
 
-    files, _ = scan_bts3(small_set)
+    files, _ = scan_bts3(small_set, partial=True)
     import_bts3(tmp_path, {"files": files}, skipped=[])
     extract_touch(tmp_path, {"episodes": sorted((tmp_path / "episodes").glob("*.mcap"))})
     grasps = pd.read_parquet(tmp_path / "tables" / "touch_grasps.parquet")
