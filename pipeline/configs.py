@@ -32,6 +32,7 @@ from stages.grasp.world import GraspWorldParams
 from stages.push.ablation import VARIANTS
 from stages.push.camera import CameraParams
 from stages.push.evaluate import PREDICTORS
+from stages.push.experts import TUNING_PUSHES
 from stages.push.mit_push import TIP_RADIUS, parse_name, scan_mit_push
 from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
@@ -93,7 +94,8 @@ class DemoConfig(PushRecordingConfig):
     grasps of a cylinder, classified; the closed-loop planner on a held-out object, calibrated on
     those grasps; where the shared data sets are beside the project, real grasps judged by the
     SVM (`real`, a small `grasp-real`); and a small self-extending learner that knows a box and a
-    polyflap and meets a wedge (`self_extension`, a small `push-self-extend`)."""
+    polyflap and meets a wedge (`self_extension`, a small `push-self-extend` whose modules of ten
+    pushes keep the experts' start bandwidths: two held-out pushes would decide little)."""
 
     folds: int = 2
     n_points: int = 200
@@ -118,6 +120,7 @@ class DemoConfig(PushRecordingConfig):
     self_extension: SelfExtendConfig = field(default_factory=lambda: SelfExtendConfig(
         known=("box", "polyflap"), new=("datasets/objects/wedge.obj",), sequence=("box", "wedge", "polyflap"),
         pushes_per_visit=2, library_trials=10, validation_trials=3, held_out_trials=3, pool_trials=3, candidates=2,
+        tuning_pushes=0,
         sessions=3,
         batch_size=4))
 
@@ -158,9 +161,12 @@ class PushExperimentConfig(RecordingSettings):
     of experiments that test on their training data set; `test_trials` sizes the test set of the
     transfer experiments (new push direction, new shape); the first `horizon_trials` test pushes of
     each fold also give h-step errors (`push_horizons`; each costs about five pushes' predictions).
+    The experts choose their bandwidths on each training pool by the open-loop error of at most
+    `tuning_pushes` held-out training pushes (five candidates each; below 2: the start bandwidths).
     """
 
     trials: tuple[int, ...] = (900,)
+    tuning_pushes: NonNegativeInt = TUNING_PUSHES
     test_trials: int = 100
     folds: int = 10
     batch_size: PositiveInt = 30
@@ -268,6 +274,8 @@ class SelfExtendConfig(RecordingSettings):
     false_creation_rate: float = 0.02
     popsize: int = DEFAULT_POPSIZE  # every module's differential evolution: population per dimension,
     maxiter: int = DEFAULT_MAXITER  # and generations (`stages.push.product_of_experts`)
+    # library pushes each known module's bandwidth search holds out (below 2: the start bandwidths)
+    tuning_pushes: NonNegativeInt = TUNING_PUSHES
     batch_size: PositiveInt = 20
     n_points: int = 100
 
@@ -761,6 +769,7 @@ class PushRealConfig(ImportMitPushConfig):
     predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "gp", "physics", "static",
                                    "constant_velocity")
     folds: int = 10
+    tuning_pushes: NonNegativeInt = TUNING_PUSHES  # held-out training pushes of the experts' bandwidth search
     n_points: int = 200
     rate_hz: float = SAMPLE_HZ
     seed: NonNegativeInt = 0

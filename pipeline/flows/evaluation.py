@@ -10,6 +10,12 @@ from pipeline.run import RunContext
 from stages.push.evaluate import fit_model, predict_push, summarise_push, training_count
 
 
+def expert_settings(tuning_pushes: int) -> dict:
+    """Settings of the expert predictors that hold out `tuning_pushes` training pushes (at most)
+    for their bandwidth search; below 2, the search keeps the start bandwidths."""
+    return {name: {"tuning_pushes": tuning_pushes} for name in ("single_expert", "multi_expert")}
+
+
 def evaluate_predictors(ctx: RunContext, tables: dict[str, Path], *, experiment: str, **design) -> dict[str, Path]:
     """predict[PREDICTOR@N] for every predictor and training-set size and the model of every
     predictor, fanned out over the runner's workers (`predictions`); then evaluate. Returns the

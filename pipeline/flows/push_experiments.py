@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.configs import PushExperimentConfig
-from pipeline.flows.evaluation import evaluate_predictors
+from pipeline.flows.evaluation import evaluate_predictors, expert_settings
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.run import RunContext
 from stages.push.extract import extract_push
@@ -75,4 +75,5 @@ def push_experiment(ctx: RunContext, config: PushExperimentConfig) -> None:
                         train_sizes=list(config.trials), folds=config.folds, n_points=config.n_points,
                         seed=config.seed, finger_radius=config.world.finger_radius, train_dataset="train",
                         test_dataset="test" if experiment.test is not None else None,
-                        rerun_trials=config.rerun_trials, horizon_trials=config.horizon_trials, blueprint=blueprint)
+                        rerun_trials=config.rerun_trials, horizon_trials=config.horizon_trials, blueprint=blueprint,
+                        settings=expert_settings(config.tuning_pushes))

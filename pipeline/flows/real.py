@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pipeline.configs import GraspRealConfig, PushRealConfig
-from pipeline.flows.evaluation import gather_predictions, predictions
+from pipeline.flows.evaluation import expert_settings, gather_predictions, predictions
 from pipeline.flows.imports import mit_push_tables, touch_tables
 from pipeline.home import PROJECT_ROOT
 from pipeline.run import RunContext
@@ -26,7 +26,7 @@ def push_real(ctx: RunContext, config: PushRealConfig) -> None:
     tables = {f"tables/{name}.parquet": resampled[f"tables/resampled/{name}.parquet"] for name in ("push_steps", "trials")}
     design = {"predictors": list(config.predictors), "train_sizes": None, "folds": config.folds,
               "n_points": config.n_points, "seed": config.seed, "finger_radius": config.tip_radius,
-              "train_dataset": "train", "one_step": True}
+              "train_dataset": "train", "one_step": True, "settings": expert_settings(config.tuning_pushes)}
     known = predictions(ctx, tables, experiment="real-cv", tag="cv-", **design)
     new_shape = predictions(ctx, tables, experiment="real-new-shape", tag="shape-", test_dataset="test", **design)
     gather_predictions(ctx, [known, new_shape], "push-real")

@@ -69,7 +69,8 @@ def learn_and_extend(ctx: RunContext, config: SelfExtendConfig, tables: dict) ->
     known, new = [names[e] for e in config.known], [names[e] for e in config.new]
     data = {"push_steps": [tables["tables/push_steps.parquet"]], "trials": [tables["tables/trials.parquet"]]}
     radius = config.world.finger_radius
-    params = {"finger_radius": radius, "popsize": config.popsize, "maxiter": config.maxiter}  # every module's
+    params = {"finger_radius": radius, "popsize": config.popsize, "maxiter": config.maxiter,  # every module's
+              "tuning_pushes": config.tuning_pushes}
     objects = known + new
     modules = ctx.wait([ctx.submit(f"module[{name}]", fit_module,
                                    {"object": name, "dataset": "library" if name in known else "oracle",

@@ -10,8 +10,9 @@ from pipeline import config as configlib
 from pipeline.engine import run_flow
 from pipeline.flows import FLOWS
 
-# The h-step table (five pushes' predictions per push measured) only where a test reads it.
-SMALL = ["test_trials=4", "batch_size=8", "n_points=30", "rerun_trials=1", "horizon_trials=0"]
+# The h-step table (five pushes' predictions per push measured) only where a test reads it; the
+# experts' bandwidth search on two held-out pushes, the fewest it runs on.
+SMALL = ["test_trials=4", "batch_size=8", "n_points=30", "rerun_trials=1", "horizon_trials=0", "tuning_pushes=2"]
 COMPARED = ["multi_expert", "regression"]  # what the claims compare; the single expert would only add time
 
 
