@@ -87,16 +87,20 @@ class _LogFile(logging.FileHandler):
         return super()._open()
 
 
+QUIETED = ("prefect", "distributed")  # loggers kept off the console unless verbose
+
+
 class _NotPrefect(logging.Filter):
     def filter(self, record: logging.LogRecord) -> bool:
-        return not record.name.startswith("prefect")
+        return not record.name.startswith(QUIETED)
 
 
 @contextlib.contextmanager
 def _prefect_log_in(folder: Path, verbose: bool):
-    """Prefect's log of a run (a failed stage's traceback among it) goes to `folder/prefect.log`,
-    and to the console only if `verbose`: bad input found inside a stage reaches the user as the
-    CLI's one line, not after a screen of Prefect's traceback."""
+    """Prefect's log of a run (a failed stage's traceback among it) goes to `folder/prefect.log`;
+    Prefect's and the Dask runner's records reach the console only if `verbose`: bad input found
+    inside a stage reaches the user as the CLI's one line, not after a screen of Prefect's
+    traceback, and a Dask run does not open with a page of its scheduler's start-up."""
     from prefect.logging.configuration import PROCESS_LOGGING_CONFIG, setup_logging
 
     if not PROCESS_LOGGING_CONFIG:

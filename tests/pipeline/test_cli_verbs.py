@@ -75,3 +75,16 @@ def test_a_killed_run_leaves_no_server_holding_its_output(tmp_path):
     reader = threading.Thread(target=lambda: (process.stdout.read(), done.set()), daemon=True)
     reader.start()
     assert done.wait(timeout=30), "something dexter started still holds its output open"
+
+
+def test_a_dask_run_keeps_its_schedulers_log_off_the_console_unless_verbose(tmp_path):
+    def output(*flags):
+        command = [str(Path(sys.executable).parent / "dexter"), "run", "push-sim", "--set", "trials=1", "--quiet",
+                   "--runner", "dask", "--workers", "1", "--out", str(tmp_path / "-".join(("run",) + flags)), *flags]
+        done = subprocess.run(command, capture_output=True, text=True, env=os.environ.copy(), timeout=300)
+        assert done.returncode == 0, done.stderr
+        return done.stdout + done.stderr
+
+    quiet = output()
+    assert "distributed" not in quiet and len(quiet.strip().splitlines()) == 2  # the run line and the report line
+    assert "distributed.scheduler" in output("--verbose")
