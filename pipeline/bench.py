@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from schemas.errors import InputError
 from stages.common import metrics
+from stages.common.intervals import half_width, paired_difference
 from stages.common.parquet_io import read_table
 from stages.grasp.extract import extract_grasps
 from stages.grasp.simulate import simulate_grasps
@@ -70,38 +72,50 @@ def _timed_pair(pool: ProcessPoolExecutor, trials: list[int], object: str, camer
     return time.perf_counter() - started
 
 
-DE_BUDGETS = ((2, 5), (4, 5), (4, 10), (8, 10), (8, 20), (16, 20))  # (population per dimension, generations)
+DE_BUDGETS = ((2, 3), (2, 5), (2, 10), (4, 5), (8, 10), (8, 20))  # (population per dimension, generations)
 
 
 def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: str = "polyflap",
-                   test_pushes: int = 5) -> list[dict]:
+                   test_pushes: int = 20) -> list[dict]:
     """Seconds per open-loop 150-step trajectory of the expert predictors (budget: ≤ 1 s at 900
     trials), and the product of experts' accuracy against differential evolution's budget.
 
     Learns from the tables of `from_dir` (any push run), or from `poe_trials` pushes simulated now
     on two workers; `test_pushes` held-out pushes are predicted along their planned paths, timed
     and scored (E_av^norm against the truth), at the default budget and at each of `DE_BUDGETS`
-    (the population is `popsize` × 6 members): the knee of that curve is the budget to choose.
+    (the population is `popsize` × 6 members), for both expert predictors. Each budget's error is also given as its paired
+    difference to the default's on the same pushes (95 % interval, Wilcoxon p): the knee of that
+    curve is the budget to choose.
     """
     trials = _training_pushes(from_dir, poe_trials, object)
+    if len(trials) < test_pushes + 2:
+        raise InputError(f"{len(trials)} pushes leave fewer than 2 to learn from beside {test_pushes} test pushes",
+                         source=from_dir or "bench", field="--poe-test-pushes")
     train, test = trials[:-test_pushes], trials[-test_pushes:]
+    points = [t.model.sample_points(100, np.random.default_rng(0)) for t in test]
     rows = []
     for name, experts in (("single_expert", ("global",)), ("multi_expert", ("global", "local", "shape"))):
         started = time.perf_counter()
         predictor = ExpertPredictor(experts=experts).fit(train)
         fitted = time.perf_counter() - started
-        budgets = [(predictor.popsize, predictor.maxiter)] + [b for b in DE_BUDGETS if name == "multi_expert"]
+        default = (predictor.popsize, predictor.maxiter)
+        budgets = [default] + [b for b in DE_BUDGETS if b != default]
+        errors = {}
         for popsize, maxiter in budgets:
             predictor.set_params(popsize=popsize, maxiter=maxiter)
             started = time.perf_counter()
             predicted = [predictor.predict_trajectory(t.model, t.T_world_object[0], t.planned_finger) for t in test]
             per_push = (time.perf_counter() - started) / len(test)
-            score = np.mean([metrics.trajectory_errors(p, t.T_world_object_true, t.model.sample_points(
-                100, np.random.default_rng(0)))["E_av_norm"] for p, t in zip(predicted, test)])
+            errors[popsize, maxiter] = np.array([metrics.trajectory_errors(p, t.T_world_object_true, x)["E_av_norm"]
+                                                 for p, t, x in zip(predicted, test, points)])
+            versus = paired_difference(errors[popsize, maxiter], errors[default])
             steps = len(test[0].finger) - 1
             rows.append({"predictor": name, "popsize": popsize, "maxiter": maxiter, "training trials": len(train),
-                         "fit s": fitted, "E_av_norm": score, "s per push": per_push,
-                         "ms per step": 1000.0 * per_push / steps, "x budget (1 s)": per_push / 1.0})
+                         "fit s": fitted, "E_av_norm": float(np.mean(errors[popsize, maxiter])),
+                         "± 95 %": half_width(errors[popsize, maxiter]),
+                         "vs default": f"{versus['difference']:+.3f} [{versus['low']:+.3f}, {versus['high']:+.3f}]",
+                         "p": versus["p_value"], "s per push": per_push, "ms per step": 1000.0 * per_push / steps,
+                         "x budget (1 s)": per_push / 1.0})
     return rows
 
 

@@ -84,6 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--trials", type=int, default=8, help="push-sim: trials without camera per worker")
     bench.add_argument("--camera-trials", type=int, default=1, help="push-sim: trials with camera per worker")
     bench.add_argument("--poe-trials", type=int, default=900, help="push-poe: training pushes to simulate")
+    bench.add_argument("--poe-test-pushes", type=int, default=20, help="push-poe: held-out pushes predicted")
     bench.add_argument("--bandwidth-trials", type=int, default=90, help="kde-bandwidth: pushes to simulate")
     bench.add_argument("--grasp-attempts", type=int, default=10, help="grasp-sim: grasps per worker")
     bench.add_argument("--from", dest="from_dir", type=Path,
@@ -188,8 +189,11 @@ def _bench(args) -> int:
     needed = "grasps.parquet" if args.name == "grasp-classify" else "push_steps.parquet"
     if args.from_dir is not None and not (args.from_dir / "tables" / needed).is_file():
         raise InputError(f"no tables/{needed}", source=args.from_dir, field="--from")
+    if args.poe_test_pushes < 1:
+        raise InputError("must be at least 1", source="bench", field="--poe-test-pushes")
     options = {"push-sim": dict(trials=args.trials, camera_trials=args.camera_trials),
-               "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir),
+               "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir,
+                                    test_pushes=args.poe_test_pushes),
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
                "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts),
                "grasp-classify": dict(from_dir=args.from_dir), "grasp-plan": {}}

@@ -14,17 +14,11 @@ candidate motions to ``(P,)`` log densities. The experts' conditioning and the
 frame algebra (similarity transforms) that re-expresses a candidate object motion
 in each expert's frame live in the callables, written elsewhere.
 
-Speed: the whole population is evaluated in one vectorised call per generation.
-The defaults (``popsize=4``, i.e. 24 members, ``maxiter=10``, fixed mutation 0.5)
-come from the one-second budget for a 150-step prediction: scipy's own per-generation
-bookkeeping, which loops over the members in Python, is about half of it. With them
-the optimum of a product of two 6-D Gaussians is found to within 0.22 of the
-product's standard deviation per coordinate (median over 40 cases; 0.16 with 30
-members and 12 generations), and on 15 held-out polyflap pushes the open-loop error
-did not grow (E_av^norm 0.47 against 0.53 with the larger search: the experts, not
-the search, limit the prediction). Both were measured while the shape experts still judged
-sliding; then, on box pushes, a search of 90 members and 100 generations raised a step's log
-product by only 0.0–0.3 nats.
+Speed: the whole population is evaluated in one vectorised call per generation, and the budget
+is small, since a 150-step prediction has about a second. The default (``popsize=4``, i.e. 24
+members, ``maxiter=10``, fixed mutation 0.5) finds the optimum of a product of two 6-D Gaussians
+to within about a quarter of the product's standard deviation per coordinate; `dexter bench
+push-poe` gives the forward models' open-loop error and time against the budget.
 """
 
 from __future__ import annotations
@@ -34,7 +28,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import differential_evolution
-from scipy.stats import qmc
 
 LogDensity = Callable[[np.ndarray], np.ndarray]
 
@@ -68,8 +61,8 @@ def maximise_product(
             At most half the population is guesses; they are clipped to the bounds.
         rng: seed or generator; the same seed gives the same answer.
         popsize: population size per dimension (``popsize * n`` members).
-        maxiter: maximum number of generations; at ~6 ms per step this, not the
-            tolerance, usually ends the search.
+        maxiter: maximum number of generations; in the few that a step affords this,
+            not the tolerance, usually ends the search.
         mutation: differential weight, or a ``(min, max)`` range to dither over.
             A fixed, smallish weight converges fastest in the few generations the
             time budget allows; scipy's dithered default ``(0.5, 1)`` explores more
@@ -150,5 +143,14 @@ def _initial_population(
     size = max(5, popsize * n_dims)  # scipy needs at least 5 members
     guesses = np.empty((0, n_dims)) if initial is None else np.atleast_2d(initial)
     guesses = np.clip(guesses[: size // 2], bounds[:, 0], bounds[:, 1])
-    unit = qmc.LatinHypercube(d=n_dims, rng=rng).random(size - len(guesses))
-    return np.concatenate([guesses, qmc.scale(unit, bounds[:, 0], bounds[:, 1])])
+    unit = _latin_hypercube(size - len(guesses), n_dims, rng)
+    return np.concatenate([guesses, bounds[:, 0] + unit * (bounds[:, 1] - bounds[:, 0])])
+
+
+def _latin_hypercube(n: int, n_dims: int, rng: np.random.Generator) -> np.ndarray:
+    """``(n, n_dims)`` points in the unit cube, each dimension's n equal strata hit once.
+
+    By hand: building scipy's `qmc.LatinHypercube` costs more than ten times this draw, at every step.
+    """
+    strata = rng.permuted(np.tile(np.arange(n), (n_dims, 1)), axis=1).T
+    return (strata + rng.random((n, n_dims))) / n

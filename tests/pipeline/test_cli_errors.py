@@ -38,6 +38,7 @@ def run_cli(capsys, *argv):
     (["run", "grasp-sim", "--set", "per_class=0"], "per_class"),
     (["serve", "demo", "--cron", "every day"], "every day"),
     (["report", "/nonexistent/run"], "/nonexistent/run"),
+    (["bench", "push-poe", "--poe-test-pushes", "0"], "--poe-test-pushes"),
 ])
 def test_bad_arguments_exit_2_naming_the_thing(capsys, argv, named):
     status, err = run_cli(capsys, *argv)

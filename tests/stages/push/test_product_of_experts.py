@@ -5,7 +5,7 @@ import pytest
 from scipy.special import logsumexp
 
 from stages.push.kde_expert import ConditionalKDE
-from stages.push.product_of_experts import DEFAULT_POPSIZE, bounds_around, maximise_product
+from stages.push.product_of_experts import DEFAULT_POPSIZE, _initial_population, bounds_around, maximise_product
 
 BANDWIDTH = np.array([0.01, 0.01, 0.01, 0.001, 0.001, 0.001])  # per-step motion scales, rad and m
 
@@ -136,3 +136,17 @@ def test_bounds_cover_every_expert_widened_and_angles_clipped():
     bounds = bounds_around(outcomes, BANDWIDTH, widen=3.0)
     np.testing.assert_allclose(bounds[:, 0], [-0.13, -0.03, 2.97, -0.023, -0.003, -0.003])
     np.testing.assert_allclose(bounds[:, 1], [0.13, 0.23, np.pi, 0.013, 0.003, 0.003])
+
+
+def test_initial_population_keeps_guesses_and_fills_each_stratum_once():
+    """Up to half the members are the guesses (clipped to the box); the rest form a Latin
+    hypercube: along every dimension, each of the n equal slices of the box holds one member."""
+    bounds = np.array([[-1.0, 1.0], [0.0, 2.0], [-0.5, 0.5], [0.0, 1.0], [-3.0, -1.0], [0.0, 10.0]])
+    guesses = np.array([[0.5, 1.0, 0.0, 0.5, -2.0, 5.0], [9.0, 1.0, 0.0, 0.5, -2.0, 5.0]])
+    population = _initial_population(bounds, guesses, 4, np.random.default_rng(3))
+    assert population.shape == (24, 6)
+    np.testing.assert_array_equal(population[0], guesses[0])
+    assert population[1, 0] == 1.0  # clipped
+    rest = (population[2:] - bounds[:, 0]) / (bounds[:, 1] - bounds[:, 0])
+    for dim in range(6):
+        assert sorted(np.floor(rest[:, dim] * 22).astype(int)) == list(range(22))
