@@ -44,5 +44,7 @@ def make_task_runner(spec: str, workers: int):
         address = spec.partition(":")[2]
         if address:
             return DaskTaskRunner(address=address)
+        # The scheduler's HTTP server on any free local port: on its default, 8787, it warns on the
+        # console whenever another cluster (or anything) holds that port.
         return DaskTaskRunner(cluster_kwargs={"n_workers": workers, "threads_per_worker": 1,
-                                              "processes": True, "dashboard_address": None})
+                                              "processes": True, "dashboard_address": "127.0.0.1:0"})

@@ -1,5 +1,7 @@
+import contextlib
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -85,6 +87,10 @@ def test_a_dask_run_keeps_its_schedulers_log_off_the_console_unless_verbose(tmp_
         assert done.returncode == 0, done.stderr
         return done.stdout + done.stderr
 
-    quiet = output()
+    with contextlib.closing(socket.socket()) as dask_default_port:  # as when a notebook's cluster holds it
+        with contextlib.suppress(OSError):
+            dask_default_port.bind(("127.0.0.1", 8787))
+            dask_default_port.listen()
+        quiet = output()
     assert "distributed" not in quiet and len(quiet.strip().splitlines()) == 2  # the run line and the report line
     assert "distributed.scheduler" in output("--verbose")
