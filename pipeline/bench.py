@@ -83,9 +83,9 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
     Learns from the tables of `from_dir` (any push run), or from `poe_trials` pushes simulated now
     on two workers; `test_pushes` held-out pushes are predicted along their planned paths, timed
     and scored (E_av^norm against the truth), at the default budget and at each of `DE_BUDGETS`
-    (the population is `popsize` × 6 members), for both expert predictors. Each budget's error is also given as its paired
-    difference to the default's on the same pushes (95 % interval, Wilcoxon p): the knee of that
-    curve is the budget to choose.
+    (the population is `popsize` × 6 members), for both expert predictors. Each budget's error is
+    also given as its paired difference to the default's on the same pushes (95 % interval,
+    Wilcoxon p): the knee of that curve is the budget to choose.
     """
     trials = _training_pushes(from_dir, poe_trials, object)
     if len(trials) < test_pushes + 2:
@@ -93,6 +93,7 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
                          source=from_dir or "bench", field="--poe-test-pushes")
     train, test = trials[:-test_pushes], trials[-test_pushes:]
     points = [t.model.sample_points(100, np.random.default_rng(0)) for t in test]
+    steps = len(test[0].finger) - 1
     rows = []
     for name, experts in (("single_expert", ("global",)), ("multi_expert", ("global", "local", "shape"))):
         started = time.perf_counter()
@@ -109,7 +110,6 @@ def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: 
             errors[popsize, maxiter] = np.array([metrics.trajectory_errors(p, t.T_world_object_true, x)["E_av_norm"]
                                                  for p, t, x in zip(predicted, test, points)])
             versus = paired_difference(errors[popsize, maxiter], errors[default])
-            steps = len(test[0].finger) - 1
             rows.append({"predictor": name, "popsize": popsize, "maxiter": maxiter, "training trials": len(train),
                          "fit s": fitted, "E_av_norm": float(np.mean(errors[popsize, maxiter])),
                          "± 95 %": half_width(errors[popsize, maxiter]),

@@ -193,7 +193,7 @@ def _bench(args) -> int:
         raise InputError("must be at least 1", source="bench", field="--poe-test-pushes")
     options = {"push-sim": dict(trials=args.trials, camera_trials=args.camera_trials),
                "push-poe": dict(poe_trials=args.poe_trials, from_dir=args.from_dir,
-                                    test_pushes=args.poe_test_pushes),
+                                test_pushes=args.poe_test_pushes),
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
                "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts),
                "grasp-classify": dict(from_dir=args.from_dir), "grasp-plan": {}}
