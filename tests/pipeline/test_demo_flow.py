@@ -43,9 +43,12 @@ def manifest(run_dir: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def first_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo") / "run"
-    run_flow("demo", demo_config(), out, show_progress=False)
-    return out
+    """The demo run into a cache of its own: another test on this worker may have cached a shared stage."""
+    folder = tmp_path_factory.mktemp("demo")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("DEXTER_HOME", str(folder / "home"))
+        run_flow("demo", demo_config(), folder / "run", show_progress=False)
+        yield folder / "run"
 
 
 def test_run_folder_has_every_part(first_run):
