@@ -44,6 +44,7 @@ from stages.track.particle_filter import FilterParams
 
 MAX_TRIALS = 100_000  # pushes or grasp sequences of one set: bounded so that a typo cannot ask for weeks
 Trials = Annotated[int, Range(ge=1, le=MAX_TRIALS)]
+Count = Annotated[int, Range(ge=0, le=MAX_TRIALS)]  # any other number of things a run makes, uses or shows
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,7 @@ class PushSimConfig(PushRecordingConfig):
 
     trials: Trials = 90
     batch_size: PositiveInt = 10
-    camera_trials: int = 1  # trials whose camera frames are shown in Rerun
+    camera_trials: Count = 1  # trials whose camera frames are shown in Rerun
 
 
 @dataclass(frozen=True)
@@ -97,11 +98,11 @@ class DemoConfig(PushRecordingConfig):
     polyflap and meets a wedge (`self_extension`, a small `push-self-extend` whose modules of ten
     pushes keep the experts' start bandwidths: two held-out pushes would decide little)."""
 
-    folds: int = 2
-    n_points: int = 200
+    folds: Count = 2
+    n_points: Count = 200
     predictors: tuple[str, ...] = ("multi_expert", "regression", "physics", "static", "constant_velocity")
-    horizon_trials: int = 1  # test pushes per fold that also give h-step errors (`push_horizons`; 0: none)
-    track_pushes: int = 1  # camera pushes tracked with and without the learned model (0: none)
+    horizon_trials: Count = 1  # test pushes per fold that also give h-step errors (`push_horizons`; 0: none)
+    track_pushes: Count = 1  # camera pushes tracked with and without the learned model (0: none)
     track_camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True, width=320, height=240,
                                                                             focal_px=262.5))
     trackers: tuple[str, ...] = ("static", "learned", "pure_prediction")
@@ -165,14 +166,14 @@ class PushExperimentConfig(RecordingSettings):
     `tuning_pushes` held-out training pushes (five candidates each; below 2: the start bandwidths).
     """
 
-    trials: tuple[int, ...] = (900,)
+    trials: tuple[Trials, ...] = (900,)
     tuning_pushes: NonNegativeInt = TUNING_PUSHES
-    test_trials: int = 100
-    folds: int = 10
+    test_trials: Count = 100
+    folds: Count = 10
     batch_size: PositiveInt = 30
-    n_points: int = 100
-    rerun_trials: int = 3
-    horizon_trials: int = 3
+    n_points: Count = 100
+    rerun_trials: Count = 3
+    horizon_trials: Count = 3
     predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "static", "constant_velocity")
 
     def validate(self) -> None:
@@ -197,7 +198,7 @@ class PushExperimentConfig(RecordingSettings):
 class Exp1Config(PushExperimentConfig):
     """Exp 1: a polyflap, random pushes, 9/90/900 training trials; the physics baseline takes part."""
 
-    trials: tuple[int, ...] = (9, 90, 900)
+    trials: tuple[Trials, ...] = (9, 90, 900)
     predictors: tuple[str, ...] = ("multi_expert", "regression", "physics", "single_expert", "static",
                                    "constant_velocity")
 
@@ -206,7 +207,7 @@ class Exp1Config(PushExperimentConfig):
 class Exp2Config(PushExperimentConfig):
     """Exp 2: a small box, random pushes, 9/90/450 training trials."""
 
-    trials: tuple[int, ...] = (9, 90, 450)
+    trials: tuple[Trials, ...] = (9, 90, 450)
     predictors: tuple[str, ...] = ("multi_expert", "regression", "static", "constant_velocity")
 
 
@@ -219,10 +220,10 @@ class PushAblationConfig(RecordingSettings):
     experiments: tuple[str, ...] = ("exp1", "exp3")
     variants: tuple[str, ...] = tuple(VARIANTS)
     trials: Trials = 90
-    test_trials: int = 100
-    folds: int = 10
+    test_trials: Count = 100
+    folds: Count = 10
     batch_size: PositiveInt = 30
-    n_points: int = 100
+    n_points: Count = 100
 
     def validate(self) -> None:
         super().validate()
@@ -263,21 +264,21 @@ class SelfExtendConfig(RecordingSettings):
     new: tuple[str, ...] = ("linked_cylinders", "datasets/objects/wedge.obj")
     sequence: tuple[str, ...] = ("box", "linked_cylinders", "polyflap", "wedge", "cylinder", "linked_cylinders",
                                  "box", "wedge")
-    pushes_per_visit: int = 5
+    pushes_per_visit: Count = 5
     family: str = "random"
-    library_trials: int = 100
-    validation_trials: int = 15
-    held_out_trials: int = 10
-    pool_trials: int = 30
-    candidates: int = 6
-    sessions: int = 40
+    library_trials: Count = 100
+    validation_trials: Count = 15
+    held_out_trials: Count = 10
+    pool_trials: Count = 30
+    candidates: Count = 6
+    sessions: Count = 40
     false_creation_rate: float = 0.02
-    popsize: int = DEFAULT_POPSIZE  # every module's differential evolution: population per dimension,
-    maxiter: int = DEFAULT_MAXITER  # and generations (`stages.push.product_of_experts`)
+    popsize: Count = DEFAULT_POPSIZE  # every module's differential evolution: population per dimension,
+    maxiter: Count = DEFAULT_MAXITER  # and generations (`stages.push.product_of_experts`)
     # library pushes each known module's bandwidth search holds out (below 2: the start bandwidths)
     tuning_pushes: NonNegativeInt = TUNING_PUSHES
     batch_size: PositiveInt = 20
-    n_points: int = 100
+    n_points: Count = 100
 
     def object_names(self) -> dict[str, str]:
         """Every object's name in the tables: a built-in's own, a mesh file's stem."""
@@ -330,10 +331,10 @@ class TrackingSettings(RecordingSettings):
     trackers: tuple[str, ...] = ("static", "learned", "learned_sampling", "pure_prediction")
     filter: FilterParams = field(default_factory=FilterParams)
     lost_bound: float = 0.02  # m: E_t above this counts as lost
-    rerun_episodes: int = 1
+    rerun_episodes: Count = 1
     model: str = ""  # a joblib forward model (e.g. a push-exp run's models/*.joblib); "" learns one
     trust_model: bool = False  # load a `model` file Dexter did not write (unpickling can run any code)
-    train_trials: int = 90  # pushes (no camera) the learned motion model is fitted on when `model` is ""
+    train_trials: Count = 90  # pushes (no camera) the learned motion model is fitted on when `model` is ""
 
     def validate(self) -> None:
         super().validate()
@@ -366,9 +367,9 @@ class TrackExpConfig(TrackingSettings):
 
     object: str = "box"
     topple_object: str = "tall_box"
-    pushes: int = 20
-    hard_pushes: int = 3
-    blur_subframes: int = 4
+    pushes: Count = 20
+    hard_pushes: Count = 3
+    blur_subframes: Count = 4
     camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True))
 
     def validate(self) -> None:
@@ -416,11 +417,11 @@ class GraspSimConfig:
     objects: tuple[str, ...] = ("hamburger_sauce", "bottle", "cylinder", "box", "sphere")
     strategies: tuple[str, ...] = ()
     scales: tuple[Positive, ...] = (0.75, 1.0, 1.25)
-    per_class: int = 50
-    shards: int = 2
-    max_attempts: int = 1000
-    give_up_attempts: int = 100
-    rerun_grasps: int = 2  # stable and as many unstable grasps shown per object and strategy
+    per_class: Count = 50
+    shards: Count = 2
+    max_attempts: Count = 1000
+    give_up_attempts: Count = 100
+    rerun_grasps: Count = 2  # stable and as many unstable grasps shown per object and strategy
     world: GraspWorldParams = field(default_factory=GraspWorldParams)
     tactile: TactileParams = field(default_factory=TactileParams)
     shake: ShakeParams = field(default_factory=ShakeParams)
@@ -490,16 +491,16 @@ class GraspExpConfig(GraspSimConfig):
     objects: tuple[str, ...] = ("cylinder", "cone", "bottle", "shampoo", "pitcher", "hamburger_sauce", "detergent",
                                 "coffee_pot", "box")
     strategies: tuple[str, ...] = ("side",)
-    per_class: int = 100
-    max_attempts: int = 2000
-    folds: int = 10
+    per_class: Count = 100
+    max_attempts: Count = 2000
+    folds: Count = 10
     experiments: tuple[str, ...] = ("known", "unknown", "all")
     classifiers: tuple[str, ...] = ("adaboost", "svm", "hmm_lr", "hmm_ergodic", "klr")
     features: tuple[str, ...] = ()
-    hmm_states: int = 0  # with hmm_mix, the HMM pairs' structure; 0: chosen by the lowest equal error rate
-    hmm_mix: int = 0
-    hmm_select_per_class: int = 100  # grasps of each class the structure is chosen on
-    sizes: tuple[int, ...] = (50, 100, 150, 200)  # grasps per node in the samples experiment
+    hmm_states: Count = 0  # with hmm_mix, the HMM pairs' structure; 0: chosen by the lowest equal error rate
+    hmm_mix: Count = 0
+    hmm_select_per_class: Count = 100  # grasps of each class the structure is chosen on
+    sizes: tuple[Count, ...] = (50, 100, 150, 200)  # grasps per node in the samples experiment
 
     def validate(self) -> None:
         super().validate()
@@ -554,7 +555,7 @@ class GraspKlrConfig(GraspExpConfig):
     objects: tuple[str, ...] = ("detergent", "coffee_pot", "box")
     strategies: tuple[str, ...] = ()
     scales: tuple[Positive, ...] = (1.0,)
-    edge_per_class: int = 25
+    edge_per_class: Count = 25
     experiments: tuple[str, ...] = ("known",)
     classifiers: tuple[str, ...] = ("klr", "adaboost", "svm")
     shake: ShakeParams = field(default_factory=lambda: ShakeParams(stable_level="lifted"))
@@ -599,7 +600,7 @@ class GraspHierarchyConfig(GraspExpConfig):
 
     objects: tuple[str, ...] = ("box", "cylinder", "sphere", "hamburger_sauce", "bottle")
     strategies: tuple[str, ...] = ()
-    per_class: int = 100
+    per_class: Count = 100
     experiments: tuple[str, ...] = ("hierarchy", "primitive")
 
     def strategies_of(self, object: str) -> tuple[str, ...]:
@@ -623,18 +624,18 @@ class GraspClosedLoopConfig:
     calibration_objects: tuple[str, ...] = ("cylinder", "box", "bottle", "shampoo")
     objects: tuple[str, ...] = ("pitcher", "detergent")
     policies: tuple[str, ...] = tuple(POLICIES)
-    calibration_repeats: int = 2
-    repeats: int = 1
-    repeated_grasps: int = 5
-    repeated_times: int = 10
+    calibration_repeats: Count = 2
+    repeats: Count = 1
+    repeated_grasps: Count = 5
+    repeated_times: Count = 10
     trials: Trials = 50
-    max_attempts: int = 5
+    max_attempts: Count = 5
     preshape: str = "parallel"
     offsets: tuple[float, ...] = OFFSETS
-    max_boxes: int = 4
-    max_hypotheses: int = 0  # the first this many hypotheses of each object (0: all)
-    hmm_states: int = 3
-    hmm_mix: int = 2
+    max_boxes: Count = 4
+    max_hypotheses: Count = 0  # the first this many hypotheses of each object (0: all)
+    hmm_states: Count = 3
+    hmm_mix: Count = 2
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     thresholds: AnalyticThresholds = field(default_factory=AnalyticThresholds)
     world: GraspWorldParams = field(default_factory=GraspWorldParams)
@@ -741,7 +742,7 @@ class GraspRealConfig(ImportBts3Config):
     orientations: tuple[str, ...] = TOUCH_ORIENTATIONS
     classifiers: tuple[str, ...] = TOUCH_CLASSIFIERS
     features: tuple[str, ...] = TOUCH_FEATURES
-    folds: int = 10
+    folds: Count = 10
     seed: NonNegativeInt = 0
 
     def validate(self) -> None:
@@ -768,9 +769,9 @@ class PushRealConfig(ImportMitPushConfig):
     test_shapes: tuple[str, ...] = ("butter",)
     predictors: tuple[str, ...] = ("multi_expert", "single_expert", "regression", "gp", "physics", "static",
                                    "constant_velocity")
-    folds: int = 10
+    folds: Count = 10
     tuning_pushes: NonNegativeInt = TUNING_PUSHES  # held-out training pushes of the experts' bandwidth search
-    n_points: int = 200
+    n_points: Count = 200
     rate_hz: float = SAMPLE_HZ
     seed: NonNegativeInt = 0
 

@@ -3,7 +3,7 @@ import dataclasses
 import pytest
 
 from pipeline import config as configlib
-from pipeline.configs import DemoConfig, GraspSimConfig
+from pipeline.configs import DemoConfig, Exp1Config, GraspSimConfig, PushExperimentConfig, PushSimConfig
 from schemas.errors import InputError
 
 
@@ -120,6 +120,10 @@ def test_the_ablation_rejects_what_it_cannot_compare(override, key):
     (GraspSimConfig, "scales=[nan]", "scales[0]", "finite"),
     (GraspSimConfig, "world.object_mass_scale=inf", "world.object_mass_scale", "finite"),
     (GraspSimConfig, "tactile.noise=-2", "tactile.noise", "must be >= 0"),
+    (PushSimConfig, "camera_trials=-5", "camera_trials", "must be >= 0"),
+    (Exp1Config, "trials=[9,10000000000]", "trials[1]", "must be <= 100000"),
+    (PushExperimentConfig, "test_trials=10000000000", "test_trials", "must be <= 100000"),
+    (GraspSimConfig, "per_class=-1", "per_class", "must be >= 0"),
 ])
 def test_values_outside_their_physical_range_are_refused_by_key(flow_config, override, key, words):
     with pytest.raises(InputError, match=words) as error:
