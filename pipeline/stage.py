@@ -92,7 +92,10 @@ def execute(call: StageCall, cache_root: str) -> dict[str, Any]:
     final = object_dir(Path(cache_root), call)
     done_marker = final / ".complete.json"
     if done_marker.is_file():  # outputs survived while Prefect's result did not (e.g. a killed run)
-        return {**json.loads(done_marker.read_text()), "reused": True}
+        survived = _completed_result(done_marker, call.key)
+        if survived is not None:
+            return {**survived, "reused": True}
+        discard(Path(cache_root), call)  # a damaged marker vouches for nothing: compute again
     scratch = final.with_name(f"{call.key}{PARTIAL}{socket.gethostname()}-{os.getpid()}")
     shutil.rmtree(scratch, ignore_errors=True)
     scratch.mkdir(parents=True)
@@ -119,6 +122,17 @@ def execute(call: StageCall, cache_root: str) -> dict[str, Any]:
     except OSError:  # another worker finished the same key first; its outputs are identical
         shutil.rmtree(scratch, ignore_errors=True)
     return result
+
+
+def _completed_result(marker: Path, key: str) -> dict[str, Any] | None:
+    """The result a `.complete.json` recorded, or None when it is not one `execute` wrote for `key`."""
+    try:
+        result = json.loads(marker.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    fields_ok = isinstance(result, dict) and result.get("key") == key and \
+        all(isinstance(result.get(name), dict) for name in ("files", "sizes", "summary"))
+    return result if fields_ok else None
 
 
 def outputs_intact(cache_root: Path, call: StageCall, result: dict[str, Any], verify: bool = False) -> bool:
