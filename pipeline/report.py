@@ -37,6 +37,7 @@ def write_report(run_dir: Path) -> Path:
         raise InputError(f"not valid JSON ({error})", source=manifest_path) from None
     from pipeline.flows import FLOWS
 
+    check_manifest(manifest, manifest_path)
     check_tables(run_dir, manifest)
     spec = FLOWS.get(manifest["flow"])
     template_path = TEMPLATES / f"{(spec.template if spec and spec.template else manifest['flow'])}.md"
@@ -48,6 +49,36 @@ def write_report(run_dir: Path) -> Path:
     return path
 
 
+# What a report reads of a manifest: the run's keys, and of each stage its own (`pipeline.run`).
+MANIFEST_FIELDS = {"flow": str, "config": dict, "stages": dict, "code_version": str, "runner": str}
+STAGE_FIELDS = {"cache_hit": bool, "compute_seconds": (int, float), "summary": dict}
+
+
+def check_manifest(manifest, path: Path) -> None:
+    """Refuse a manifest without the fields a report reads, naming the first one missing or wrong."""
+    if not isinstance(manifest, dict):
+        raise InputError(f"expected a JSON object, got {type(manifest).__name__}", source=path)
+    for field, kind in MANIFEST_FIELDS.items():
+        if not isinstance(manifest.get(field), kind):
+            raise InputError(f"missing or not a {_kind_name(kind)}", source=path, field=field)
+    for name, stage in manifest["stages"].items():
+        if not isinstance(stage, dict):
+            raise InputError("not a JSON object", source=path, field=f"stages.{name}")
+
+
+def _stage_field(stage: dict, name: str, field: str):
+    value = stage.get(field)
+    kind = STAGE_FIELDS[field]
+    if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+        raise InputError(f"missing or not a {_kind_name(kind)}", source="manifest.json", field=f"stages.{name}.{field}")
+    return value
+
+
+def _kind_name(kind) -> str:
+    names = {str: "string", dict: "JSON object", bool: "boolean", int: "number", float: "number"}
+    return " or ".join(dict.fromkeys(names[k] for k in (kind if isinstance(kind, tuple) else (kind,))))
+
+
 def check_tables(run_dir: Path, manifest: dict) -> None:
     """Refuse to report from a table that is not what its stage wrote: the manifest keeps each
     output's SHA-256, and a table edited or damaged with its schema intact would otherwise be
@@ -56,8 +87,11 @@ def check_tables(run_dir: Path, manifest: dict) -> None:
     Raises:
         InputError: naming the first table whose content differs from its digest.
     """
-    for stage in manifest.get("stages", {}).values():
-        for relative, digest in stage.get("digests", {}).items():
+    for name, stage in manifest["stages"].items():
+        digests = stage.get("digests", {})
+        if not isinstance(digests, dict):
+            raise InputError("not a JSON object", source=run_dir / "manifest.json", field=f"stages.{name}.digests")
+        for relative, digest in digests.items():
             path = run_dir / relative
             if relative.startswith("tables/") and path.is_file() and file_digest(path) != digest:
                 raise InputError("differs from what its stage wrote (its SHA-256 in manifest.json): edited or "
@@ -129,8 +163,9 @@ def behaviour_counts(trials: pd.DataFrame) -> str:
 def _stages(manifest: dict) -> str:
     # Compute time of the stage itself (for a cache hit, of the run that computed it); stages
     # run side by side on a runner's workers, so the times add up to more than the wall time.
-    rows = [{"stage": name, "cache hit": "yes" if s["cache_hit"] else "no", "compute s": float(s["compute_seconds"]),
-             "summary": ", ".join(f"{k}={v}" for k, v in s["summary"].items())}
+    rows = [{"stage": name, "cache hit": "yes" if _stage_field(s, name, "cache_hit") else "no",
+             "compute s": float(_stage_field(s, name, "compute_seconds")),
+             "summary": ", ".join(f"{k}={v}" for k, v in _stage_field(s, name, "summary").items())}
             for name, s in manifest["stages"].items()]
     timings = manifest.get("timings", {})
     head = (f"Code version `{manifest['code_version']}`, runner `{manifest['runner']}`; "

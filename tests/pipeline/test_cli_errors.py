@@ -105,6 +105,25 @@ def test_report_refuses_a_table_that_is_not_what_its_stage_wrote(tmp_path, capsy
     assert "push_results.parquet" in err and "sha256" in err and not (run / "report.md").exists()
 
 
+GOOD_MANIFEST = {"flow": "demo", "config": {}, "code_version": "x", "runner": "local", "stages": {}}
+
+
+@pytest.mark.parametrize("manifest, field", [
+    ({}, "flow"), ([], None), ({**GOOD_MANIFEST, "config": []}, "config"),
+    ({**GOOD_MANIFEST, "stages": {"extract": 3}}, "stages.extract"),
+    ({**GOOD_MANIFEST, "stages": {"extract": {"summary": {}, "compute_seconds": 1.0}}}, "stages.extract.cache_hit"),
+    ({**GOOD_MANIFEST, "stages": {"extract": {"digests": [], "summary": {}}}}, "stages.extract.digests"),
+])
+def test_report_of_a_manifest_without_what_it_reads_names_the_field(tmp_path, capsys, manifest, field):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    status, err = run_cli(capsys, "report", str(run))
+    assert status == 2 and len(err.splitlines()) == 1 and "manifest.json" in err
+    assert field is None or f"'{field}'" in err
+    assert not (run / "report.md").exists()
+
+
 def test_console_script_exit_status(tmp_path):
     dexter = Path(sys.executable).parent / "dexter"
     done = subprocess.run([str(dexter), "run", "demo", "--set", "seed=x"], capture_output=True, text=True)
