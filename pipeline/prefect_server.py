@@ -3,8 +3,8 @@ and never outliving the process that started it.
 
 Prefect starts a server process for a flow run when no `PREFECT_API_URL` is set. It holds the
 caller's stdout and stderr, so after a `kill -9` of `dexter` it would live on and keep a pipe
-reading dexter's output open for ever. Each server started here gets a small guard process that
-ends it as soon as its parent is gone.
+reading dexter's output open for ever. Each server started here gets a small guard process, from
+the moment it is launched, that ends it as soon as its parent is gone.
 """
 
 from __future__ import annotations
@@ -57,8 +57,10 @@ def flow_server(runner: str):
 
     server = SubprocessASGIServer()  # the one the flow's own client uses
     if not server.running:
+        guarded = _guard_every_launch(server)
         server.start()
-        _guard(server.server_process.pid)
+        if not guarded:
+            _guard(server.server_process.pid)
     if runner != "dask":
         yield
         return
@@ -67,6 +69,25 @@ def flow_server(runner: str):
         yield
     finally:
         del os.environ["PREFECT_API_URL"]
+
+
+def _guard_every_launch(server) -> bool:
+    """Guard each server process as it is launched, not once it answers: `start` waits seconds
+    for the server's health check (and relaunches it on a taken port), and a `kill -9` in that
+    wait would otherwise leave it unguarded. Prefect names no public hook for the launch, so its
+    launcher is wrapped on this one object. False when this Prefect has no such launcher: then
+    the caller guards the server once `start` returns."""
+    launch = getattr(server, "_run_uvicorn_command", None)
+    if launch is None:
+        return False
+
+    def guarded_launch():
+        process = launch()
+        _guard(process.pid)
+        return process
+
+    server._run_uvicorn_command = guarded_launch
+    return True
 
 
 def _guard(server_pid: int) -> None:

@@ -79,6 +79,37 @@ def test_a_killed_run_leaves_no_server_holding_its_output(tmp_path):
     assert done.wait(timeout=30), "something dexter started still holds its output open"
 
 
+def _children(pid: int) -> list[str]:
+    """The command lines of a process's children (Linux /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                found.append((stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode())
+        except (OSError, ValueError, IndexError):
+            continue
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
+def test_a_run_killed_while_its_server_starts_leaves_no_server(tmp_path):
+    """Killed after the server is launched but before it answers its health check."""
+    command = [str(Path(sys.executable).parent / "dexter"), "run", "push-sim", "--out", str(tmp_path / "run"), "--quiet",
+               "--set", "trials=1"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=os.environ.copy())
+    deadline = time.monotonic() + 120
+    while not any("uvicorn" in line for line in _children(process.pid)):
+        assert time.monotonic() < deadline and process.poll() is None
+        time.sleep(0.01)
+    time.sleep(0.5)  # the guard is launched right after the server
+    process.kill()
+    process.wait()
+    done = threading.Event()
+    reader = threading.Thread(target=lambda: (process.stdout.read(), done.set()), daemon=True)
+    reader.start()
+    assert done.wait(timeout=30), "the server dexter was starting still holds its output open"
+
+
 def test_a_dask_run_keeps_its_schedulers_log_off_the_console_unless_verbose(tmp_path):
     def output(*flags):
         command = [str(Path(sys.executable).parent / "dexter"), "run", "push-sim", "--set", "trials=1", "--quiet",
