@@ -6,9 +6,11 @@ visual (or collision) mesh gives the geometry Dexter shows and measures. A file 
 cannot be read, or describes no solid a table could hold — coordinates that are not finite 3-D
 points, a flat mesh, one larger than `MAX_EXTENT` (a mesh in millimetres, say), a mass that is
 not a positive number, a centre of mass outside the mesh's bounds — is an `InputError` naming the
-file and the field. Of a URDF's inertial, pybullet takes the mass and the centre of mass (the
-inertial origin); the inertia tensor it computes from the collision shape (`loadURDF` without
-`URDF_USE_INERTIA_FROM_FILE`), so the file's tensor is not read.
+file and the field. A URDF's link needs a whole inertial, mass and inertia: pybullet refuses an
+inertial without an inertia, and gives a link without an inertial 1 kg. Of the inertial, pybullet
+takes the mass and the centre of mass (the inertial origin); the inertia tensor it computes from the
+collision shape (`loadURDF` without `URDF_USE_INERTIA_FROM_FILE`), so the tensor's values are only
+checked to be finite numbers.
 """
 
 from __future__ import annotations
@@ -107,11 +109,16 @@ def read_urdf(path: Path) -> dict:
         xyz = _numbers(origin.get("xyz", "0 0 0"), 3, path, "visual/origin/xyz")
         vertices = se3.transform_points(se3.from_euler6(np.array([*rpy, *xyz])), vertices)
         check_solid(vertices, path)
-    mass = link.find("inertial/mass")
+    for element in ("inertial", "inertial/mass", "inertial/inertia"):
+        if link.find(element) is None:
+            raise InputError("the link's inertial needs a mass and an inertia", source=path, field=element)
+    inertia = link.find("inertial/inertia")
+    for moment in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+        _numbers(inertia.get(moment, ""), 1, path, f"inertial/inertia/{moment}")
     color = link.find("visual/material/color")
     rgba = (_numbers(color.get("rgba", ""), 4, path, "visual/material/color/rgba") if color is not None
             else [0.7, 0.7, 0.7, 1.0])
-    value = DEFAULT_MASS if mass is None else _numbers(mass.get("value", ""), 1, path, "inertial/mass/value")[0]
+    value = _numbers(link.find("inertial/mass").get("value", ""), 1, path, "inertial/mass/value")[0]
     if not value > 0:
         raise InputError(f"must be a positive mass in kg, got {value}", source=path, field="inertial/mass/value")
     inertial_origin = link.find("inertial/origin")

@@ -164,6 +164,10 @@ def box(name: str = "box", half_extents: tuple[float, float, float] = (0.1, 0.06
     return ObjectModel(name, (Part("box", tuple(half_extents), _at()),), mass, color=(0.2, 0.4, 0.8))
 
 
+# Flange angles a polyflap may open by: beyond them the flanges fold onto each other or lie flat.
+MIN_FLANGE_ANGLE, MAX_FLANGE_ANGLE = 10.0, 170.0
+
+
 def polyflap(flange: float = 0.1, thickness: float = 0.004, angle_deg: float = 90.0,
              mass: float = 0.1) -> ObjectModel:
     """The L-shaped polyflap: two square flanges joined along an edge at `angle_deg`.
@@ -225,9 +229,13 @@ def load_object(name: str) -> ObjectModel:
         return BUILTIN[name]()
     if name.startswith("polyflap:"):  # a polyflap with another flange angle, e.g. "polyflap:75"
         try:
-            return polyflap(angle_deg=float(name.partition(":")[2]))
+            angle = float(name.partition(":")[2])
         except ValueError:
-            raise InputError("expected polyflap:ANGLE in degrees", source="config", field="object") from None
+            angle = math.nan
+        if not MIN_FLANGE_ANGLE <= angle <= MAX_FLANGE_ANGLE:
+            raise InputError(f"expected polyflap:ANGLE, an angle between {MIN_FLANGE_ANGLE:g} and "
+                             f"{MAX_FLANGE_ANGLE:g} degrees", source="config", field="object")
+        return polyflap(angle_deg=angle)
     found = registered(name)
     if found is not None:  # the shape of an imported data set
         mesh, mass = found

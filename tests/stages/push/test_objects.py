@@ -1,6 +1,7 @@
 from pathlib import Path
 
 import numpy as np
+import pybullet
 import pybullet_data
 import pytest
 
@@ -89,23 +90,47 @@ def test_a_mesh_no_solid_could_have_is_refused_naming_the_file(tmp_path, content
     assert str(error.value).count("thing.obj") == 1  # named once, in one line
 
 
-@pytest.mark.parametrize("mass, field", [('<mass/>', "inertial/mass/value"), ('<mass value="-1"/>', "inertial/mass/value"),
-                                         ('<mass value="0.2"/>', None),
-                                         ('<origin xyz="0 0 nan"/><mass value="0.2"/>', "inertial/origin/xyz"),
-                                         ('<origin xyz="0 0 0.5"/><mass value="0.2"/>', "inertial/origin/xyz"),
-                                         ('<origin xyz="0 0 0" rpy="0 0"/><mass value="0.2"/>', "inertial/origin/rpy"),
-                                         ('<origin xyz="0.01 0 0"/><mass value="0.2"/>', None)])
-def test_a_urdf_mass_must_be_a_positive_number(tmp_path, mass, field):
+INERTIA = '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/>'
+
+
+@pytest.mark.parametrize("inertial, field", [
+    (f'<inertial><mass/>{INERTIA}</inertial>', "inertial/mass/value"),
+    (f'<inertial><mass value="-1"/>{INERTIA}</inertial>', "inertial/mass/value"),
+    (f'<inertial><mass value="0.2"/>{INERTIA}</inertial>', None),
+    (f'<inertial><origin xyz="0 0 nan"/><mass value="0.2"/>{INERTIA}</inertial>', "inertial/origin/xyz"),
+    (f'<inertial><origin xyz="0 0 0.5"/><mass value="0.2"/>{INERTIA}</inertial>', "inertial/origin/xyz"),
+    (f'<inertial><origin xyz="0 0 0" rpy="0 0"/><mass value="0.2"/>{INERTIA}</inertial>', "inertial/origin/rpy"),
+    (f'<inertial><origin xyz="0.01 0 0"/><mass value="0.2"/>{INERTIA}</inertial>', None),
+    ('<inertial><mass value="0.2"/></inertial>', "inertial/inertia"),  # pybullet refuses to load it
+    (f'<inertial>{INERTIA}</inertial>', "inertial/mass"),
+    ('', "inertial"),  # pybullet would give it 1 kg
+    (f'<inertial><mass value="0.2"/>{INERTIA.replace("1e-4", "nan", 1)}</inertial>', "inertial/inertia/ixx"),
+])
+def test_a_urdf_needs_a_whole_inertial_with_a_positive_mass(tmp_path, inertial, field):
     (tmp_path / "cube.obj").write_text(CUBE)
     path = tmp_path / "cube.urdf"
-    path.write_text(f'<robot name="cube"><link name="base"><inertial>{mass}</inertial>'
+    path.write_text(f'<robot name="cube"><link name="base">{inertial}'
                     '<visual><geometry><mesh filename="cube.obj"/></geometry></visual></link></robot>')
-    if field is None:
+    if field is None:  # what the check accepts, pybullet loads
         assert load_object(str(path)).mass == pytest.approx(0.2)
+        client = pybullet.connect(pybullet.DIRECT)
+        try:
+            body = pybullet.loadURDF(str(path), physicsClientId=client)
+            assert pybullet.getDynamicsInfo(body, -1, physicsClientId=client)[0] == pytest.approx(0.2)
+        finally:
+            pybullet.disconnect(client)
         return
     with pytest.raises(InputError) as error:
         load_object(str(path))
     assert error.value.field == field and "cube.urdf" in str(error.value)
+
+
+@pytest.mark.parametrize("spec", ["polyflap:nan", "polyflap:1e9", "polyflap:x", "polyflap:5", "polyflap:inf"])
+def test_a_polyflap_angle_outside_what_folds_is_refused(spec):
+    assert load_object("polyflap:75").name == "polyflap:75"
+    with pytest.raises(InputError, match="between 10 and 170") as error:
+        load_object(spec)
+    assert error.value.field == "object"
 
 
 def test_unknown_name_lists_the_builtin_objects():
