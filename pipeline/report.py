@@ -82,10 +82,10 @@ def _kind_name(kind) -> str:
 def check_tables(run_dir: Path, manifest: dict) -> None:
     """Refuse to report from a table that is not what its stage wrote: the manifest keeps each
     output's SHA-256, and a table edited or damaged with its schema intact would otherwise be
-    reported as the run's result.
+    reported as the run's result (and a deleted one left out of the report without a word).
 
     Raises:
-        InputError: naming the first table whose content differs from its digest.
+        InputError: naming the first table that is missing or whose content differs from its digest.
     """
     for name, stage in manifest["stages"].items():
         digests = stage.get("digests", {})
@@ -93,7 +93,10 @@ def check_tables(run_dir: Path, manifest: dict) -> None:
             raise InputError("not a JSON object", source=run_dir / "manifest.json", field=f"stages.{name}.digests")
         for relative, digest in digests.items():
             path = run_dir / relative
-            if relative.startswith("tables/") and path.is_file() and file_digest(path) != digest:
+            if relative.startswith("tables/") and not path.is_file():
+                raise InputError("missing: its stage wrote it (manifest.json lists it); run the flow again into "
+                                 "this folder with --resume to restore it", source=path)
+            if relative.startswith("tables/") and file_digest(path) != digest:
                 raise InputError("differs from what its stage wrote (its SHA-256 in manifest.json): edited or "
                                  "damaged; run the flow again into this folder with --resume --verify-cache to restore it",
                                  source=path, field="sha256")

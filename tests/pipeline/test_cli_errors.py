@@ -105,6 +105,18 @@ def test_report_refuses_a_table_that_is_not_what_its_stage_wrote(tmp_path, capsy
     assert "push_results.parquet" in err and "sha256" in err and not (run / "report.md").exists()
 
 
+def test_report_refuses_a_run_whose_table_was_deleted(tmp_path, capsys):
+    run = tmp_path / "run"
+    (run / "tables").mkdir(parents=True)
+    (run / "manifest.json").write_text(json.dumps({
+        "flow": "demo", "config": {}, "code_version": "x", "runner": "local",
+        "stages": {"evaluate": {"outputs": ["tables/push_results.parquet"],
+                                "digests": {"tables/push_results.parquet": "0" * 64}, "summary": {}}}}))
+    status, err = run_cli(capsys, "report", str(run))
+    assert status == 2 and len(err.splitlines()) == 1
+    assert "push_results.parquet" in err and "missing" in err and not (run / "report.md").exists()
+
+
 GOOD_MANIFEST = {"flow": "demo", "config": {}, "code_version": "x", "runner": "local", "stages": {}}
 
 
