@@ -13,7 +13,7 @@ from typing import Annotated
 
 import numpy as np
 
-from schemas.ranges import Positive, PositiveInt, Range
+from schemas.ranges import Range
 
 from stages.common.bullet import pybullet
 
@@ -23,16 +23,16 @@ class CameraParams:
     """Where the camera is and how it images; off by default (forward-model datasets need none)."""
 
     enabled: bool = False
-    width: PositiveInt = 640
-    height: PositiveInt = 480
-    fps: PositiveInt = 30
-    focal_px: Positive = 525.0
+    width: Annotated[int, Range(ge=1, le=8192)] = 640
+    height: Annotated[int, Range(ge=1, le=8192)] = 480
+    fps: Annotated[int, Range(ge=1, le=1000)] = 30
+    focal_px: Annotated[float, Range(gt=0, le=100_000)] = 525.0
     eye: tuple[float, float, float] = (0.42, -0.32, 0.32)  # m, world frame
     target: tuple[float, float, float] = (0.0, 0.0, 0.03)
-    near: Positive = 0.05
-    far: Positive = 3.0
+    near: Annotated[float, Range(gt=0, le=100)] = 0.05  # m
+    far: Annotated[float, Range(gt=0, le=100)] = 3.0
     jpeg_quality: Annotated[int, Range(ge=1, le=100)] = 90
-    blur_subframes: PositiveInt = 1  # > 1: average this many renders over each frame's exposure (motion blur)
+    blur_subframes: Annotated[int, Range(ge=1, le=64)] = 1  # > 1: average this many renders over each frame's exposure (motion blur)
     occluder: bool = False
     occluder_size: tuple[float, float] = (0.06, 0.12)  # m, width and height of the virtual occluder
     # fraction of the way from the object's start towards the camera

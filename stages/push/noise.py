@@ -10,19 +10,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 
-from schemas.ranges import NonNegative
+from schemas.ranges import Range
 
 
 @dataclass(frozen=True)
 class NoiseParams:
     """Observation noise on the recorded object pose, like the paper's tracker (about ±2 mm)."""
 
-    position: NonNegative = 0.0012  # m, stationary standard deviation per axis
-    rotation: NonNegative = 0.008  # rad, stationary standard deviation per axis
-    correlation_time: NonNegative = 0.3  # s
+    # Bounds: a tracker off by more than 10 cm or half a turn, or whose errors last a minute, tracks nothing.
+    position: Annotated[float, Range(ge=0, le=0.1)] = 0.0012  # m, stationary standard deviation per axis
+    rotation: Annotated[float, Range(ge=0, le=math.pi)] = 0.008  # rad, stationary standard deviation per axis
+    correlation_time: Annotated[float, Range(ge=0, le=60)] = 0.3  # s
 
 
 class TrackerNoise:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from schemas.ranges import Fraction, Friction, Positive, Range
+from schemas.ranges import Fraction, Friction, Range
 
 from stages.common import se3
 from stages.common.bodies import object_shapes
@@ -48,7 +48,7 @@ class WorldParams:
     mass_scale: Annotated[float, Range(gt=0, le=1000)] = 1.0
     com_offset: tuple[float, float, float] = (0.008, 0.006, 0.0)  # m, object frame: mass from the solid's centre
     finger_radius: Annotated[float, Range(gt=0, le=0.1)] = 0.01  # m: a wider tip is a paddle, not a finger
-    finger_max_force: Positive = 200.0  # newtons: the arm is position-controlled and strong
+    finger_max_force: Annotated[float, Range(gt=0, le=10_000)] = 200.0  # N: the arm is position-controlled and strong
     solver_iterations: Annotated[int, Range(ge=1, le=10000)] = 150
 
 

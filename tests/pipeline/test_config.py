@@ -124,6 +124,10 @@ def test_the_ablation_rejects_what_it_cannot_compare(override, key):
     (Exp1Config, "trials=[9,10000000000]", "trials[1]", "must be <= 100000"),
     (PushExperimentConfig, "test_trials=10000000000", "test_trials", "must be <= 100000"),
     (GraspSimConfig, "per_class=-1", "per_class", "must be >= 0"),
+    (PushSimConfig, "noise.rotation=1e300", "noise.rotation", "must be <= 3.14159"),
+    (PushSimConfig, "noise.position=1e300", "noise.position", "must be <= 0.1"),
+    (PushSimConfig, "world.finger_max_force=1e300", "world.finger_max_force", "must be <= 10000"),
+    (PushSimConfig, "camera.width=100000", "camera.width", "must be <= 8192"),
 ])
 def test_values_outside_their_physical_range_are_refused_by_key(flow_config, override, key, words):
     with pytest.raises(InputError, match=words) as error:
