@@ -4,9 +4,8 @@ The variants build up the product (the global expert alone, with the contact exp
 shape experts) and then switch off, one at a time, each thing ours adds to the paper's KDE
 experts: the prior pseudo-count, the density floor and the shape experts' judging only tilt,
 lift and sink. The nearest-neighbour truncation cannot be switched off at the training sizes
-(every kernel at every optimiser generation); its variant widens it 4 times instead. Two
-variants add what the paper's experts lack: the shape samples' heading copies, and a contact
-expert that knows the contact point's last step (`contact_velocity`). Each variant predicts the same test pushes as the full model, so
+(every kernel at every optimiser generation); its variant widens it 4 times instead. One
+variant adds what the ablation showed does not help, the shape samples' heading copies. Each variant predicts the same test pushes as the full model, so
 `tables/push_ablation.parquet` compares them push by push: a paired difference to `full` with its
 95 % interval and a Wilcoxon signed-rank p-value.
 """
@@ -36,8 +35,6 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "neighbours_128": ("multi_expert", {"n_neighbours": 128}),
     "heading_copies": ("multi_expert", {"shape_headings": 8}),
     "shape_judges_all": ("multi_expert", {"shape_judges": "all"}),
-    "contact_velocity": ("multi_expert", {"contact_velocity": True}),
-    "contact_velocity_wide_prior": ("multi_expert", {"contact_velocity": True, "prior_width": 10.0}),
 }
 MEASURES = ["E_av_norm", "E_f_norm", "finger_penetration", "ground_penetration"]
 

@@ -35,7 +35,6 @@ MOTION_BANDWIDTH = (0.01, 0.01, 0.01, 0.001, 0.001, 0.001)  # rad, rad, rad, m, 
 SHAPE_MOTION_BANDWIDTH = (0.01, 0.01, np.inf, np.inf, np.inf, 0.001)
 GLOBAL_BANDWIDTH = frames.GLOBAL_FEATURE_SCALES
 LOCAL_BANDWIDTH = (0.003, 0.001, 0.001, 0.001)  # gap (m), finger motion in the local frame (m)
-CONTACT_VELOCITY_BANDWIDTH = (0.001, 0.001, 0.001)  # the contact point's last step in the local frame (m)
 SHAPE_BANDWIDTH = (0.05, 0.05, 0.05, 0.003)  # gravity direction (1), height above the table (m)
 CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
 OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "shape": SHAPE_MOTION_BANDWIDTH}
@@ -51,8 +50,8 @@ TUNING_PUSHES = 6  # training pushes the open-loop search holds out, at most
 HELD_OUT_POINTS = 100  # points on the object a held-out push's error is measured at (Eq. 13)
 
 
-def training_samples(trial: PushTrial, finger_radius: float, headings: int = SHAPE_HEADINGS,
-                     contact_velocity: bool = False) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def training_samples(trial: PushTrial, finger_radius: float,
+                     headings: int = SHAPE_HEADINGS) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per expert, the (conditioning, outcome) pairs of one observed trial: one per step for the
     global and local experts, `headings` per shape frame and touching step for the shape expert.
 
@@ -67,9 +66,6 @@ def training_samples(trial: PushTrial, finger_radius: float, headings: int = SHA
     centimetres into it. Learned from every step, most of their kernels would also be of an
     object at rest (seen on polyflap pushes: three times the violations of global and local
     experts alone).
-
-    With `contact_velocity`, the local expert's conditioning also holds how the object's point at
-    the contact moved over the step before (`contact_velocity_features`; at rest before the first).
     """
     T, finger = trial.T_world_object, trial.finger
     yaw = frames.push_yaw(finger)
@@ -83,26 +79,12 @@ def training_samples(trial: PushTrial, finger_radius: float, headings: int = SHA
     angles = 2.0 * np.pi * np.arange(headings) / headings
     shape_x = np.repeat(shape_x[None], headings, axis=0)
     shape_y = np.stack([se3.to_euler6(turned_about(shape_motion, up, angle)) for angle in angles])
-    local_x = frames.local_features(T_B_Bl, gap, T[:-1], finger[:-1], finger[1:])
-    if contact_velocity:
-        before = np.concatenate([np.eye(4)[None], body[:-1]])
-        local_x = np.column_stack([local_x, contact_velocity_features(before, T_B_Bl)])
     return {
         "global": (frames.global_features(T[:-1], finger[:-1], finger[1:], yaw), se3.to_euler6(body)),
-        "local": (local_x, se3.to_euler6(frames.motion_in_frames(body, T_B_Bl))),
+        "local": (frames.local_features(T_B_Bl, gap, T[:-1], finger[:-1], finger[1:]),
+                  se3.to_euler6(frames.motion_in_frames(body, T_B_Bl))),
         "shape": (shape_x.reshape(-1, shape_x.shape[-1]), shape_y.reshape(-1, 6)),
     }
-
-
-def contact_velocity_features(body_before: np.ndarray, T_B_Bl: np.ndarray) -> np.ndarray:
-    """(N, 3): how the object's point at each contact moved over the step before (body-frame
-    motions `body_before`, (N, 4, 4)), in the contact's local axes, m.
-
-    Ours, not the paper's: its quasi-static experts (Eq. 2) drop the frames at t-1 of Eq. (1). The
-    contact alone cannot tell a pushed object that stops with the finger from one coasting ahead
-    of it, and on a push direction the global expert has not seen nothing else tells.
-    """
-    return frames.motion_in_frames(body_before, T_B_Bl)[:, :3, 3]
 
 
 def turned_about(motion: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
@@ -140,8 +122,6 @@ class ExpertPredictor(PushPredictor):
             (`turned_about`); 1, the default, keeps the pushes' own headings.
         shape_judges: what the shape experts judge: "tilt" (tilt, lift and sink,
             `SHAPE_MOTION_BANDWIDTH`) or "all" (the whole motion, `MOTION_BANDWIDTH`).
-        contact_velocity: the local expert also conditions on the contact point's last step
-            (`contact_velocity_features`); a prediction then passes the pose before.
         bandwidth_search: how the factors are chosen from `bandwidth_scales`: "open_loop" by the
             open-loop error of held-out training pushes (`select_factors`); "likelihood" per expert
             by held-out log-likelihood of one-step motions (`select_bandwidths`; the likeliest
@@ -163,7 +143,7 @@ class ExpertPredictor(PushPredictor):
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
                  maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, prior_width: float = 1.0,
                  floor_distance: float = 8.0, shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt",
-                 contact_velocity: bool = False, bandwidth_search: str = "open_loop", bandwidth_scales=BANDWIDTH_SCALES,
+                 bandwidth_search: str = "open_loop", bandwidth_scales=BANDWIDTH_SCALES,
                  bandwidth_factors=(1.0, 1.0), tuning_pushes: int = TUNING_PUSHES, tuning_samples: int = 6000,
                  finger_radius: float = 0.01, random_state=0):
         self.experts = experts
@@ -173,7 +153,6 @@ class ExpertPredictor(PushPredictor):
         self.floor_distance = floor_distance
         self.shape_headings = shape_headings
         self.shape_judges = shape_judges
-        self.contact_velocity = contact_velocity
         self.bandwidth_search = bandwidth_search
         self.bandwidth_scales = bandwidth_scales
         self.bandwidth_factors = bandwidth_factors
@@ -206,10 +185,8 @@ class ExpertPredictor(PushPredictor):
         if self.bandwidth_search == "open_loop" and self.bandwidth_scales:
             factors, self.bandwidth_scores_ = select_factors(self, trials, transfer_trials)
         self.bandwidth_factors_ = factors
-        samples = [training_samples(trial, self.finger_radius, self.shape_headings, self.contact_velocity)
-                   for trial in trials]
-        transferred = [training_samples(trial, self.finger_radius, self.shape_headings, self.contact_velocity)
-                       for trial in transfer_trials]
+        samples = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in trials]
+        transferred = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in transfer_trials]
         outcome_bandwidths = {**OUTCOME_BANDWIDTHS, "shape": SHAPE_JUDGES[self.shape_judges]}
         self.experts_, self.bandwidth_scales_ = {}, {}
         for name in self.experts:
@@ -220,11 +197,8 @@ class ExpertPredictor(PushPredictor):
             scales = factors
             expert = ConditionalKDE(n_neighbours=self.n_neighbours, prior_distance=self.prior_distance,
                                     prior_width=self.prior_width, floor_distance=self.floor_distance)
-            conditioning = CONDITIONING_BANDWIDTHS[name]
-            if name == "local" and self.contact_velocity:
-                conditioning = conditioning + CONTACT_VELOCITY_BANDWIDTH
             start = {"y_bandwidth": tuple(np.multiply(outcome_bandwidths[name], factors[0])),
-                     "x_bandwidth": tuple(np.multiply(conditioning, factors[1]))}
+                     "x_bandwidth": tuple(np.multiply(CONDITIONING_BANDWIDTHS[name], factors[1]))}
             expert.set_params(**start)
             if self.bandwidth_search == "likelihood" and self.bandwidth_scales and len(np.unique(groups)) >= 2:
                 scores = select_bandwidths(expert, *evenly(self.tuning_samples, X, Y, groups), self.bandwidth_scales)
@@ -249,20 +223,10 @@ class ExpertPredictor(PushPredictor):
         """As the base class, with the optimiser's random stream restarted for each push, so a
         prediction does not depend on which pushes were predicted before it."""
         self._rng = np.random.default_rng(self.random_state)
-        if not self.contact_velocity:
-            return super().predict_trajectory(model, T_world_object_0, finger, yaw)
-        yaw = frames.push_yaw(finger) if yaw is None else yaw
-        poses = [np.asarray(T_world_object_0, dtype=float)]
-        for t in range(len(finger) - 1):
-            poses.append(self.predict_step(model, poses[-1], finger[t], finger[t + 1], yaw,
-                                           T_world_object_before=poses[-2] if t else None))
-        return np.stack(poses)
+        return super().predict_trajectory(model, T_world_object_0, finger, yaw)
 
-    def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw,
-                     T_world_object_before=None) -> np.ndarray:
-        """As the base class; `T_world_object_before`, the pose a step earlier (None: at rest), is
-        used only with `contact_velocity`."""
-        step = self._step(model, T_world_object, finger, finger_next, yaw, T_world_object_before)
+    def predict_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> np.ndarray:
+        step = self._step(model, T_world_object, finger, finger_next, yaw)
         rng = getattr(self, "_rng", None)
         if rng is None:  # a single step, outside a trajectory
             rng = self._rng = np.random.default_rng(self.random_state)
@@ -271,21 +235,19 @@ class ExpertPredictor(PushPredictor):
         return T_world_object @ se3.from_euler6(best)
 
     def sample_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw, n: int,
-                    rng: np.random.Generator | int | None = None, proposals: int = 4,
-                    T_world_object_before=None) -> np.ndarray:
+                    rng: np.random.Generator | int | None = None, proposals: int = 4) -> np.ndarray:
         """(n, 4, 4) object poses after one step, drawn from the product of experts rather than
         its mode: `proposals` · n draws from the global expert, resampled by the other experts'
         densities (importance sampling with the global expert as proposal)."""
         rng = np.random.default_rng(rng)
-        step = self._step(model, T_world_object, finger, finger_next, yaw, T_world_object_before)
+        step = self._step(model, T_world_object, finger, finger_next, yaw)
         draws = self.experts_["global"].sample(step.global_, proposals * n, rng)
         log_weights = step.log_product(draws) - log_density(step.global_, draws)
         weights = np.exp(log_weights - log_weights.max())
         chosen = rng.choice(len(draws), size=n, p=weights / weights.sum())
         return np.asarray(T_world_object) @ se3.from_euler6(draws[chosen])
 
-    def _step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw,
-              T_world_object_before=None) -> "_Step":
+    def _step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> "_Step":
         """Every expert conditioned on one step's situation, and the product's log density."""
         T = np.asarray(T_world_object)[None]
         experts = self.experts_
@@ -294,12 +256,8 @@ class ExpertPredictor(PushPredictor):
         attached: list[tuple[np.ndarray, Conditioned]] = []
         if "local" in experts:
             T_B_Bl, gap = frames.contact_frames(model, T, finger[None], self.finger_radius)
-            local_x = frames.local_features(T_B_Bl, gap, T, finger[None], finger_next[None])
-            if self.contact_velocity:
-                before = np.eye(4)[None] if T_world_object_before is None else \
-                    se3.motion_in_body(np.asarray(T_world_object_before)[None], T)
-                local_x = np.column_stack([local_x, contact_velocity_features(before, T_B_Bl)])
-            attached.append((T_B_Bl, experts["local"].condition(local_x)))
+            attached.append((T_B_Bl, experts["local"].condition(
+                frames.local_features(T_B_Bl, gap, T, finger[None], finger_next[None]))))
         if "shape" in experts:
             T_B_S = frames.shape_frames(model)
             attached.append((frames.levelled_frames(T, T_B_S)[0],

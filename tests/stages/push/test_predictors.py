@@ -223,27 +223,3 @@ def test_the_ablation_switches_reach_the_experts(boxes):
     assert all(np.isneginf(e.log_floor_) and np.isneginf(e.log_prior_count_) for e in plain.experts_.values())
     with pytest.raises(ValueError, match="shape_judges"):
         ExpertPredictor(shape_judges="slides").fit(boxes[:2])
-
-
-def test_the_contact_expert_with_velocity_sees_the_contact_points_last_step(boxes):
-    """With `contact_velocity` the local expert's conditioning gains the contact point's last
-    step: zero before the first, and afterwards the observed motion of that point of the object."""
-    trial = boxes[0]
-    plain, moving = training_samples(trial, 0.01)["local"][0], training_samples(trial, 0.01, contact_velocity=True)
-    x = moving["local"][0]
-    np.testing.assert_array_equal(x[:, :4], plain)
-    assert x.shape[1] == 7 and np.allclose(x[0, 4:], 0.0, atol=1e-12)
-    T, finger = trial.T_world_object, trial.finger
-    T_B_Bl, _ = contact_frames(trial.model, T[:-1], finger[:-1], 0.01)
-    t = int(np.argmax(np.linalg.norm(T[1:, :3, 3] - T[:-1, :3, 3], axis=1)))  # the fastest step
-    point = se3.transform_points(T[t], T_B_Bl[t + 1, :3, 3][None])[0]  # where step t+1's contact was at t
-    moved = se3.transform_points(T[t + 1], T_B_Bl[t + 1, :3, 3][None])[0] - point
-    np.testing.assert_allclose(x[t + 1, 4:], (T[t, :3, :3] @ T_B_Bl[t + 1, :3, :3]).T @ moved, atol=1e-6)
-    assert np.linalg.norm(x[t + 1, 4:]) > 1e-4
-    predictor = ExpertPredictor(contact_velocity=True, bandwidth_search="none").fit(boxes[:8])
-    assert predictor.experts_["local"].n_features_in_ == 7
-    step = trial.T_world_object
-    at_rest = predictor.predict_step(trial.model, step[t + 1], finger[t + 1], finger[t + 2], 0.0)
-    coasting = predictor.predict_step(trial.model, step[t + 1], finger[t + 1], finger[t + 2], 0.0,
-                                      T_world_object_before=step[t])
-    assert not np.allclose(at_rest, coasting)  # the pose before reaches the contact expert
