@@ -127,8 +127,6 @@ class DemoConfig(PushRecordingConfig):
 
     def validate(self) -> None:
         super().validate()
-        if self.horizon_trials < 0:
-            raise InputError("must be 0 or more", source="config", field="horizon_trials")
         if self.grasps:
             self.grasp.validate()
         if self.plan_grasps:
@@ -145,8 +143,6 @@ class DemoConfig(PushRecordingConfig):
             self.self_extension.validate()
         if not 2 <= self.folds <= self.trials:
             raise InputError(f"must be between 2 and trials={self.trials}", source="config", field="folds")
-        if self.track_pushes < 0:
-            raise InputError("must not be negative", source="config", field="track_pushes")
         if self.track_pushes and not self.track_camera.enabled:
             raise InputError("the tracked pushes need the camera on", source="config", field="track_camera.enabled")
         _check_camera_fps(self.track_camera.fps, "track_camera.fps")
@@ -184,8 +180,6 @@ class PushExperimentConfig(RecordingSettings):
             raise InputError("must be at least 2", source="config", field="folds")
         if self.test_trials < 1:
             raise InputError("must be at least 1", source="config", field="test_trials")
-        if self.horizon_trials < 0:
-            raise InputError("must be 0 or more", source="config", field="horizon_trials")
         from stages.push.evaluate import PREDICTORS
 
         unknown = [name for name in self.predictors if name not in PREDICTORS]
@@ -339,8 +333,6 @@ class TrackingSettings(RecordingSettings):
     def validate(self) -> None:
         super().validate()
         _check_trackers(self.trackers)
-        if self.rerun_episodes < 0:
-            raise InputError("must not be negative", source="config", field="rerun_episodes")
         if self.lost_bound <= 0:
             raise InputError("must be positive", source="config", field="lost_bound")
         if self.train_trials < 2:
@@ -460,8 +452,6 @@ class GraspSimConfig:
         if self.max_attempts < 2 * self.per_class:
             raise InputError(f"must be at least 2 × per_class = {2 * self.per_class}", source="config",
                              field="max_attempts")
-        if self.rerun_grasps < 0:
-            raise InputError("must not be negative", source="config", field="rerun_grasps")
         for key, values in (("objects", self.objects), ("strategies", self.strategies)):
             if len(set(values)) < len(values):
                 raise InputError("lists one twice", source="config", field=key)
@@ -523,9 +513,9 @@ class GraspExpConfig(GraspSimConfig):
         _check_per_class(self.per_class, self.folds, "per_class")
         if "unknown" in self.experiments and len(self.objects) < 2:
             raise InputError("the unknown experiment needs two objects or more", source="config", field="objects")
-        if self.hmm_states < 0 or self.hmm_mix < 0 or bool(self.hmm_states) != bool(self.hmm_mix):
+        if bool(self.hmm_states) != bool(self.hmm_mix):
             raise InputError("set both (at least 1 each) or neither (0: chosen by equal error rate)",
-                             source="config", field="hmm_states" if self.hmm_states < 0 else "hmm_mix")
+                             source="config", field="hmm_mix")
         if self.hmm_select_per_class < 5:
             raise InputError("must be at least 5", source="config", field="hmm_select_per_class")
         if "samples" in self.experiments:
@@ -668,9 +658,6 @@ class GraspClosedLoopConfig:
                     "hmm_states", "hmm_mix"):
             if getattr(self, key) < 1:
                 raise InputError("must be at least 1", source="config", field=key)
-        for key in ("repeated_grasps", "max_hypotheses"):
-            if getattr(self, key) < 0:
-                raise InputError("must not be negative", source="config", field=key)
         if not self.offsets or min(self.offsets) < 0:
             raise InputError("needs offsets of at least 0 m", source="config", field="offsets")
 
