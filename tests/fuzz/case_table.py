@@ -412,11 +412,14 @@ def main(argv: list[str] | None = None) -> int:
     counts: dict[str, Counter] = {}
     for number, case in enumerate(table.cases, 1):
         case.prepare()
-        result = outcome(case, run(case.argv, args.timeout))
+        done = run(case.argv, args.timeout)
+        result = outcome(case, done)
         counts.setdefault(case.category, Counter())[result] += 1
         print(f"[{number}/{len(table.cases)}] {case.category}: {case.name}: {result}", file=sys.stderr, flush=True)
         if result not in OUTCOMES[:2]:
-            print(f"{case.category} | {case.name} | {result} | dexter {' '.join(case.argv)}")
+            said = " / ".join(done.stderr.strip().splitlines()[-3:]) if done is not None else ""
+            print(f"{case.category} | {case.name} | {result} | dexter {' '.join(case.argv)} | exit "
+                  f"{done.returncode if done is not None else '-'}: {said}")
     print("\n| category | inputs tried | " + " | ".join(OUTCOMES) + " |")
     print("|---" * (len(OUTCOMES) + 2) + "|")
     for category, counter in counts.items():
