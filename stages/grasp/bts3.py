@@ -101,7 +101,8 @@ def scan_bts3(folder: str | Path, skip_bad: bool = False, partial: bool = False
 
     Raises:
         InputError: no folder or no file; an unreadable file, or unless `partial` one with other
-            counts than the published, unless `skip_bad`.
+            counts than the published, unless `skip_bad`; unless `partial` (or files were skipped),
+            an orientation's file missing.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -109,7 +110,7 @@ def scan_bts3(folder: str | Path, skip_bad: bool = False, partial: bool = False
     files = sorted(folder.glob("biotac-*-grasps.csv"))
     if not files:
         raise InputError("no BTS3 files (biotac-*-grasps.csv)", source=folder, field="path")
-    good, skipped = [], {}
+    good, skipped, orientations = [], {}, set()
     for path in files:
         try:
             grasps = read_bts3(path)
@@ -122,6 +123,11 @@ def scan_bts3(folder: str | Path, skip_bad: bool = False, partial: bool = False
             skipped[path.name] = error.reason
             continue
         good.append(path)
+        orientations.add(grasps.orientation)
     if not good:
         raise InputError("every file was skipped as unreadable", source=folder, field="path")
+    missing = sorted(set(PUBLISHED) - orientations)
+    if missing and not partial and not skipped:
+        raise InputError(f"no file of the {' or '.join(missing)} grasps, which the published data set has (a part "
+                         "of the data set imports with --set partial=true)", source=folder, field="path")
     return good, skipped

@@ -334,11 +334,17 @@ def bts3_cases(table: Table) -> None:
         return path.read_text().splitlines(keepends=True)
 
     add("palm-down file cut mid-row", lambda d: (d / down).write_text((d / down).read_text()[:200_000]))
-    add("palm-down file cut at a row boundary", lambda d: (d / down).write_text("".join(lines(d / down)[:1500])))
+
+    def first_half(data: Path) -> None:
+        rows = lines(data / down)
+        (data / down).write_text("".join(rows[:len(rows) // 2]))
+
+    add("palm-down file cut at a row boundary", first_half)
     add("palm-down file with its header only", lambda d: (d / down).write_text(lines(d / down)[0]))
     add("palm-down file without the slipped column", lambda d: (d / down).write_text(
         "".join(",".join(c for i, c in enumerate(line.rstrip("\n").split(",")) if i != 1) + "\n"
                 for line in lines(d / down))))
+
     def word_for_a_number(data: Path) -> None:
         rows = lines(data / down)
         cells = rows[5].split(",")
@@ -351,8 +357,7 @@ def bts3_cases(table: Table) -> None:
     add("palm-down file binary junk", lambda d: (d / down).write_bytes(bytes(range(256)) * 40))
     add("palm-down file missing", lambda d: (d / down).unlink())
     add("palm-down file junk, skip_bad", lambda d: (d / down).write_bytes(b"\x00junk"), "skip_bad=true", holds=True)
-    add("palm-down file cut at a row boundary, partial", lambda d: (d / down).write_text(
-        "".join(lines(d / down)[:1500])), "partial=true", holds=True)
+    add("palm-down file cut at a row boundary, partial", first_half, "partial=true", holds=True)
 
 
 def mit_cases(table: Table) -> None:

@@ -73,6 +73,16 @@ def test_a_file_cut_at_a_row_boundary_is_refused_by_its_published_counts(small_s
     assert "partial=true" in capsys.readouterr().err and full.is_file()
 
 
+def test_a_folder_without_one_orientations_file_is_a_part_of_the_data_set(tmp_path):
+    folder = tmp_path / "bts3"
+    folder.mkdir()
+    (folder / "biotac-palmside-grasps.csv").write_bytes((BTS3 / "biotac-palmside-grasps.csv").read_bytes())
+    with pytest.raises(InputError, match="no file of the palm_down grasps") as error:
+        scan_bts3(folder)
+    assert error.value.field == "path"
+    assert [p.name for p in scan_bts3(folder, partial=True)[0]] == ["biotac-palmside-grasps.csv"]
+
+
 def test_a_missing_column_or_a_label_not_0_or_1_is_named(small_set):
     path = small_set / "biotac-palmside-grasps.csv"
     frame = pd.read_csv(path)
