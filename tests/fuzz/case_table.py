@@ -363,24 +363,31 @@ def bts3_cases(table: Table) -> None:
 def mit_cases(table: Table) -> None:
     source = SHARED / "mit-push-abs"
     first = sorted((source / "train").glob("*.h5"))[0].name
+    reference = table.folder("mit") / "out"  # the undamaged import, the first case
+    steps = "tables/push_steps.parquet"
 
-    def add(name: str, damage: Callable[[Path], None], *settings: str, holds: bool = False) -> None:
+    def as_imported(out: Path) -> bool:
+        """The same tables as the undamaged import: the damage hit bytes the import does not read."""
+        return (out / steps).is_file() and (out / steps).read_bytes() == (reference / steps).read_bytes()
+
+    def add(name: str, damage: Callable[[Path], None], *settings: str, holds=None, out: Path | None = None) -> None:
         folder = table.folder("mit")
         shutil.copytree(source, folder / "data")
         damage(folder / "data")
-        out = folder / "out"
+        out = out or folder / "out"
         table.add("mit", name, ["run", "import-mit-push", "--quiet", "--set", f"path={folder / 'data'}",
                                 *[a for s in settings for a in ("--set", s)], "--out", str(out)],
-                  holds=(lambda: (out / "manifest.json").is_file()) if holds else None)
+                  holds=(lambda: holds(out)) if holds else None)
 
+    add("undamaged", lambda d: None, holds=lambda out: (out / steps).is_file(), out=reference)
     for kind in ("truncated to half", "truncated to 8 bytes", "a byte flipped in the middle", "empty", "text"):
         add(f"a push file {kind}", lambda d, kind=kind: (d / "train" / first).write_bytes(
-            _damaged((d / "train" / first).read_bytes(), kind)))
+            _damaged((d / "train" / first).read_bytes(), kind)), holds=as_imported)
     add("a shape's mesh missing", lambda d: (d / "obj" / "ellip1.obj").unlink())
     add("a push file of an unknown shape", lambda d: shutil.copy(d / "train" / first,
                                                                  d / "train" / first.replace("ellip1", "nothing")))
     add("a push file truncated, skip_bad", lambda d: (d / "train" / first).write_bytes(b"junk"), "skip_bad=true",
-        holds=True)
+        holds=lambda out: (out / "manifest.json").is_file())
 
 
 # --- main --------------------------------------------------------------------------------------
