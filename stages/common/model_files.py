@@ -2,12 +2,15 @@
 
 A joblib file is code: loading one runs whatever it was made to run. So a model file is loaded
 only when its sidecar names its class and the file still has the digest recorded there (a file
-Dexter wrote, unchanged since), or when the user says they trust it.
+Dexter wrote, unchanged since), or when the user says they trust it. The sidecar also records the
+versions of Dexter and of the libraries whose objects the pickle holds, since a pickle loads
+reliably only under the versions that wrote it.
 """
 
 from __future__ import annotations
 
 import json
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +21,7 @@ from stages.common.atomic import AtomicFile
 from stages.common.digests import file_digest
 
 SIDECAR = ".json"  # `models/x.joblib` is described by `models/x.joblib.json`
+PICKLED_LIBRARIES = ("dexter", "numpy", "scipy", "scikit-learn", "hmmlearn")  # whose versions a sidecar records
 
 
 def save_model(model: Any, path: Path) -> Path:
@@ -26,7 +30,8 @@ def save_model(model: Any, path: Path) -> Path:
     with AtomicFile(path) as out:
         joblib.dump(model, out.file)
     kind = type(model)
-    description = {"class": f"{kind.__module__}.{kind.__qualname__}", "sha256": file_digest(path), "format": "joblib"}
+    description = {"class": f"{kind.__module__}.{kind.__qualname__}", "sha256": file_digest(path), "format": "joblib",
+                   "versions": library_versions()}
     with AtomicFile(sidecar_of(path)) as out:
         out.file.write((json.dumps(description, indent=2) + "\n").encode())
     return path
@@ -72,6 +77,17 @@ def check_model_file(path: Path) -> None:
     if recorded != file_digest(path):
         raise InputError("changed since Dexter wrote it (its digest differs from its sidecar's); load it only if "
                          "you trust it (--set trust_model=true)", source=path, field="model")
+
+
+def library_versions() -> dict[str, str]:
+    """The installed versions of `PICKLED_LIBRARIES` (those installed)."""
+    versions = {}
+    for name in PICKLED_LIBRARIES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return versions
 
 
 def sidecar_of(path: Path) -> Path:

@@ -1,11 +1,13 @@
 """The evaluate stage: bad tables are named, small experiments give the tables the flows promise."""
 
+import json
 from dataclasses import asdict
 
 import joblib
 import numpy as np
 import pandas as pd
 import pytest
+import sklearn
 
 from schemas.errors import InputError
 from stages.common.model_files import load_model
@@ -72,6 +74,8 @@ def test_a_model_file_dexter_did_not_write_loads_only_if_trusted(tmp_path, table
     fit_model(tmp_path, inputs, experiment="small", predictor="static", pool_trials=None, finger_radius=0.01,
               train_dataset="train")
     path = tmp_path / "models" / "small-static.joblib"
+    versions = json.loads(path.with_name(path.name + ".json").read_text())["versions"]
+    assert versions["scikit-learn"] == sklearn.__version__ and versions["numpy"] == np.__version__
     foreign = tmp_path / "foreign.joblib"
     joblib.dump(load_model(path), foreign)  # the same model, written by someone else
     with pytest.raises(InputError, match="trust_model=true") as error:
