@@ -93,10 +93,12 @@ def check_tables(run_dir: Path, manifest: dict) -> None:
             raise InputError("not a JSON object", source=run_dir / "manifest.json", field=f"stages.{name}.digests")
         for relative, digest in digests.items():
             path = run_dir / relative
-            if relative.startswith("tables/") and not path.is_file():
+            if not relative.startswith("tables/"):
+                continue
+            if not path.is_file():
                 raise InputError("missing: its stage wrote it (manifest.json lists it); run the flow again into "
                                  "this folder with --resume to restore it", source=path)
-            if relative.startswith("tables/") and file_digest(path) != digest:
+            if file_digest(path) != digest:
                 raise InputError("differs from what its stage wrote (its SHA-256 in manifest.json): edited or "
                                  "damaged; run the flow again into this folder with --resume --verify-cache to restore it",
                                  source=path, field="sha256")
