@@ -317,18 +317,29 @@ def parquet_cases(table: Table, good: Path) -> None:
         add(name, damage)
 
 
+def add_import_case(table: Table, category: str, flow: str, source: Path, name: str,
+                    damage: Callable[[Path], None], *settings: str, holds: Callable[[Path], bool] | None = None,
+                    out: Path | None = None) -> None:
+    """A case of import `flow` on a copy of the data set `source`, damaged by `damage`; `holds`
+    judges a success by its run folder."""
+    folder = table.folder(category)
+    shutil.copytree(source, folder / "data")
+    damage(folder / "data")
+    out = out or folder / "out"
+    table.add(category, name, ["run", flow, "--quiet", "--set", f"path={folder / 'data'}",
+                               *[a for s in settings for a in ("--set", s)], "--out", str(out)],
+              holds=(lambda: holds(out)) if holds else None)
+
+
+def imported(out: Path) -> bool:
+    return (out / "manifest.json").is_file()
+
+
 def bts3_cases(table: Table) -> None:
-    source = SHARED / "bts3"
     down = "biotac-palmdown-grasps.csv"
 
-    def add(name: str, damage: Callable[[Path], None], *settings: str, holds: bool = False) -> None:
-        folder = table.folder("bts3")
-        shutil.copytree(source, folder / "data")
-        damage(folder / "data")
-        out = folder / "out"
-        table.add("bts3", name, ["run", "import-bts3", "--quiet", "--set", f"path={folder / 'data'}",
-                                 *[a for s in settings for a in ("--set", s)], "--out", str(out)],
-                  holds=(lambda: (out / "manifest.json").is_file()) if holds else None)
+    def add(name: str, damage: Callable[[Path], None], *settings: str, holds=None) -> None:
+        add_import_case(table, "bts3", "import-bts3", SHARED / "bts3", name, damage, *settings, holds=holds)
 
     def lines(path: Path) -> list[str]:
         return path.read_text().splitlines(keepends=True)
@@ -356,8 +367,8 @@ def bts3_cases(table: Table) -> None:
     add("palm-down file empty", lambda d: (d / down).write_text(""))
     add("palm-down file binary junk", lambda d: (d / down).write_bytes(bytes(range(256)) * 40))
     add("palm-down file missing", lambda d: (d / down).unlink())
-    add("palm-down file junk, skip_bad", lambda d: (d / down).write_bytes(b"\x00junk"), "skip_bad=true", holds=True)
-    add("palm-down file cut at a row boundary, partial", first_half, "partial=true", holds=True)
+    add("palm-down file junk, skip_bad", lambda d: (d / down).write_bytes(b"\x00junk"), "skip_bad=true", holds=imported)
+    add("palm-down file cut at a row boundary, partial", first_half, "partial=true", holds=imported)
 
 
 def mit_cases(table: Table) -> None:
@@ -371,13 +382,7 @@ def mit_cases(table: Table) -> None:
         return (out / steps).is_file() and (out / steps).read_bytes() == (reference / steps).read_bytes()
 
     def add(name: str, damage: Callable[[Path], None], *settings: str, holds=None, out: Path | None = None) -> None:
-        folder = table.folder("mit")
-        shutil.copytree(source, folder / "data")
-        damage(folder / "data")
-        out = out or folder / "out"
-        table.add("mit", name, ["run", "import-mit-push", "--quiet", "--set", f"path={folder / 'data'}",
-                                *[a for s in settings for a in ("--set", s)], "--out", str(out)],
-                  holds=(lambda: holds(out)) if holds else None)
+        add_import_case(table, "mit", "import-mit-push", source, name, damage, *settings, holds=holds, out=out)
 
     add("undamaged", lambda d: None, holds=lambda out: (out / steps).is_file(), out=reference)
     for kind in ("truncated to half", "truncated to 8 bytes", "a byte flipped in the middle", "empty", "text"):
@@ -387,7 +392,7 @@ def mit_cases(table: Table) -> None:
     add("a push file of an unknown shape", lambda d: shutil.copy(d / "train" / first,
                                                                  d / "train" / first.replace("ellip1", "nothing")))
     add("a push file truncated, skip_bad", lambda d: (d / "train" / first).write_bytes(b"junk"), "skip_bad=true",
-        holds=lambda out: (out / "manifest.json").is_file())
+        holds=imported)
 
 
 # --- main --------------------------------------------------------------------------------------
