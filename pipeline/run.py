@@ -21,7 +21,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from pipeline import stage as stagelib
 from pipeline.home import PROJECT_ROOT, cache_dir
-from stages.common.atomic import AtomicFile
+from stages.common.atomic import AtomicFile, sweep_temporaries
 
 RUN_FOLDERS = ("episodes", "tables", "models", "rerun", "figures")
 
@@ -58,6 +58,7 @@ class RunContext:
         self.show_progress = show_progress
         self.verify_cache = verify_cache
         stagelib.sweep_partials(self.cache_root)
+        sweep_temporaries(self.out)  # a killed run's half-written files, on --resume
         self.digests: dict[str, str] = {}
         for folder in RUN_FOLDERS:
             (self.out / folder).mkdir(parents=True, exist_ok=True)

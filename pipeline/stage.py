@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from pipeline.codehash import code_digest
+from stages.common.atomic import process_alive, temporary_beside
 from stages.common.digests import file_digest
 
 
@@ -167,20 +168,10 @@ def sweep_partials(cache_root: Path) -> int:
     swept = 0
     for scratch in Path(cache_root).glob(f"*/*{prefix}*"):
         pid = scratch.name.rpartition("-")[2]
-        if pid.isdigit() and not _alive(int(pid)):
+        if pid.isdigit() and not process_alive(int(pid)):
             shutil.rmtree(scratch, ignore_errors=True)
             swept += 1
     return swept
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process
-        return True
-    return True
 
 
 def materialise(cache_root: Path, call: StageCall, result: dict[str, Any], run_dir: Path) -> list[Path]:
@@ -196,8 +187,7 @@ def materialise(cache_root: Path, call: StageCall, result: dict[str, Any], run_d
         target.parent.mkdir(parents=True, exist_ok=True)
         if not (target.is_file() and target.stat().st_size == (folder / rel).stat().st_size
                 and os.path.samefile(target, folder / rel)):
-            temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-            temporary.unlink(missing_ok=True)
+            temporary = temporary_beside(target)
             try:
                 os.link(folder / rel, temporary)
             except OSError:

@@ -1,9 +1,47 @@
 """Atomic file writes: a reader never sees a half-written file, a failed write leaves the old one."""
 
 import os
+import re
 import secrets
+import socket
 from pathlib import Path
 from typing import BinaryIO
+
+# A temporary's name says who writes it: .TARGET.HOST-PID-RANDOM.tmp
+_TEMPORARY = re.compile(r"^\..+\.(?P<host>[^.]+)-(?P<pid>\d+)-[0-9a-f]+\.tmp$")
+
+
+def temporary_beside(path: Path) -> Path:
+    """A hidden, unique name in `path`'s folder for a file that is to replace `path`, naming this
+    host and process, so that `sweep_temporaries` can tell a killed writer's leftovers."""
+    return path.with_name(f".{path.name}.{_host()}-{os.getpid()}-{secrets.token_hex(4)}.tmp")
+
+
+def sweep_temporaries(folder: Path) -> int:
+    """Remove the temporaries under `folder` whose writer on this host has died (a killed run);
+    returns how many. Another host's, and a live process's, are left alone."""
+    host, swept = _host(), 0
+    for path in Path(folder).rglob(".*.tmp"):
+        owner = _TEMPORARY.match(path.name)
+        if owner and owner["host"] == host and not process_alive(int(owner["pid"])) and path.is_file():
+            path.unlink(missing_ok=True)
+            swept += 1
+    return swept
+
+
+def _host() -> str:
+    return socket.gethostname().replace(".", "_")
+
+
+def process_alive(pid: int) -> bool:
+    """Whether a process of this id runs on this host (one of another user counts as alive)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class AtomicFile:
@@ -24,7 +62,7 @@ class AtomicFile:
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._temp = self.path.with_name(f".{self.path.name}.{secrets.token_hex(4)}.tmp")
+        self._temp = temporary_beside(self.path)
         fd = os.open(self._temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         self.file: BinaryIO = os.fdopen(fd, "wb")
         self._done = False

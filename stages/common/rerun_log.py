@@ -41,7 +41,6 @@ import functools
 import os
 import subprocess
 import sys
-import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +53,7 @@ import rerun.blueprint as rrb
 import rerun.chunk
 from numpy.typing import ArrayLike
 
+from stages.common.atomic import temporary_beside
 from stages.common.mesh import feature_edges
 
 STEP_TIMELINE = "step"
@@ -131,7 +131,7 @@ class Recording:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # A unique hidden name beside `path`, so os.replace stays on one
         # filesystem; Rerun creates the file (with the usual permissions).
-        self._tmp_path = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex}.tmp")
+        self._tmp_path = temporary_beside(self.path)
         try:
             stream = rr.RecordingStream(self.app_id, recording_id=self.recording_id)
             stream.set_log_time_enabled(False)
