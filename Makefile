@@ -10,7 +10,7 @@ run: $(STAMP)           ## run the demo flow on the embedded default data
 	$(BIN)/dexter run demo
 
 test: $(STAMP)          ## run the test suite, a test file per core (a file's tests share its fixtures)
-	$(BIN)/python -m pytest -n auto --dist loadfile
+	$(BIN)/python -m pytest -n auto --dist loadfile --durations=15
 
 bench: $(STAMP)         ## print the performance figures of DESIGN.md
 	$(BIN)/dexter bench
