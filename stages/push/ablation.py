@@ -5,7 +5,8 @@ shape experts) and then switch off, one at a time, each thing ours adds to the p
 experts: the prior pseudo-count, the density floor and the shape experts' judging only tilt,
 lift and sink. The nearest-neighbour truncation cannot be switched off at the training sizes
 (every kernel at every optimiser generation); its variant widens it 4 times instead. One
-variant adds what the ablation showed does not help, the shape samples' heading copies. Each variant predicts the same test pushes as the full model, so
+variant adds what the ablation showed does not help, the shape samples' heading copies; another
+lets the local expert judge only where the contact point goes, not how the object turns. Each variant predicts the same test pushes as the full model, so
 `tables/push_ablation.parquet` compares them push by push: a paired difference to `full` with its
 95 % interval and a Wilcoxon signed-rank p-value.
 """
@@ -35,6 +36,7 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "neighbours_128": ("multi_expert", {"n_neighbours": 128}),
     "heading_copies": ("multi_expert", {"shape_headings": 8}),
     "shape_judges_all": ("multi_expert", {"shape_judges": "all"}),
+    "local_translation": ("multi_expert", {"local_judges": "translation"}),
 }
 MEASURES = ["E_av_norm", "E_f_norm", "finger_penetration", "ground_penetration"]
 

@@ -39,6 +39,9 @@ SHAPE_BANDWIDTH = (0.05, 0.05, 0.05, 0.003)  # gravity direction (1), height abo
 CONDITIONING_BANDWIDTHS = {"global": GLOBAL_BANDWIDTH, "local": LOCAL_BANDWIDTH, "shape": SHAPE_BANDWIDTH}
 OUTCOME_BANDWIDTHS = {"global": MOTION_BANDWIDTH, "local": MOTION_BANDWIDTH, "shape": SHAPE_MOTION_BANDWIDTH}
 SHAPE_JUDGES = {"tilt": SHAPE_MOTION_BANDWIDTH, "all": MOTION_BANDWIDTH}  # what the shape experts judge
+# What the local expert judges: the whole motion, or only where the contact point goes (its
+# rotation depends on the lever arm to the object's centre, which the contact frame does not see).
+LOCAL_JUDGES = {"all": MOTION_BANDWIDTH, "translation": (np.inf,) * 3 + MOTION_BANDWIDTH[3:]}
 CONTACT_GAP = 0.003  # m: finger and object closer than this (observed) count as touching
 # Copies of each shape-expert sample, its motion turned about the up axis in equal steps; 1: none.
 # None by default: in `push-ablation` the copies did not lower the error and let the object sink
@@ -120,6 +123,8 @@ class ExpertPredictor(PushPredictor):
         floor_distance: each expert's density floor (`ConditionalKDE`), in bandwidths; np.inf: none.
         shape_headings: copies of each shape-expert sample turned about the up axis
             (`turned_about`); 1, the default, keeps the pushes' own headings.
+        local_judges: what the local expert judges: "all" (the whole motion of the contact frame) or
+            "translation" (where the contact point goes, leaving the rotation to the others).
         shape_judges: what the shape experts judge: "tilt" (tilt, lift and sink,
             `SHAPE_MOTION_BANDWIDTH`) or "all" (the whole motion, `MOTION_BANDWIDTH`).
         bandwidth_search: how the factors are chosen from `bandwidth_scales`: "open_loop" by the
@@ -143,6 +148,7 @@ class ExpertPredictor(PushPredictor):
     def __init__(self, experts=("global", "local", "shape"), n_neighbours: int = 32, popsize: int = DEFAULT_POPSIZE,
                  maxiter: int = DEFAULT_MAXITER, prior_distance: float = 3.0, prior_width: float = 1.0,
                  floor_distance: float = 8.0, shape_headings: int = SHAPE_HEADINGS, shape_judges: str = "tilt",
+                 local_judges: str = "all",
                  bandwidth_search: str = "open_loop", bandwidth_scales=BANDWIDTH_SCALES,
                  bandwidth_factors=(1.0, 1.0), tuning_pushes: int = TUNING_PUSHES, tuning_samples: int = 6000,
                  finger_radius: float = 0.01, random_state=0):
@@ -153,6 +159,7 @@ class ExpertPredictor(PushPredictor):
         self.floor_distance = floor_distance
         self.shape_headings = shape_headings
         self.shape_judges = shape_judges
+        self.local_judges = local_judges
         self.bandwidth_search = bandwidth_search
         self.bandwidth_scales = bandwidth_scales
         self.bandwidth_factors = bandwidth_factors
@@ -176,6 +183,8 @@ class ExpertPredictor(PushPredictor):
             raise ValueError(f"experts must include 'global' and be among global, local, shape; got {self.experts}")
         if self.shape_judges not in SHAPE_JUDGES:
             raise ValueError(f"shape_judges must be one of {', '.join(SHAPE_JUDGES)}; got {self.shape_judges!r}")
+        if self.local_judges not in LOCAL_JUDGES:
+            raise ValueError(f"local_judges must be one of {', '.join(LOCAL_JUDGES)}; got {self.local_judges!r}")
         if self.bandwidth_search not in BANDWIDTH_SEARCHES:
             raise ValueError(f"bandwidth_search must be one of {', '.join(BANDWIDTH_SEARCHES)}; "
                              f"got {self.bandwidth_search!r}")
@@ -187,7 +196,8 @@ class ExpertPredictor(PushPredictor):
         self.bandwidth_factors_ = factors
         samples = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in trials]
         transferred = [training_samples(trial, self.finger_radius, self.shape_headings) for trial in transfer_trials]
-        outcome_bandwidths = {**OUTCOME_BANDWIDTHS, "shape": SHAPE_JUDGES[self.shape_judges]}
+        outcome_bandwidths = {**OUTCOME_BANDWIDTHS, "shape": SHAPE_JUDGES[self.shape_judges],
+                              "local": LOCAL_JUDGES[self.local_judges]}
         self.experts_, self.bandwidth_scales_ = {}, {}
         for name in self.experts:
             learned_from = samples if name == "global" else samples + transferred

@@ -223,3 +223,12 @@ def test_the_ablation_switches_reach_the_experts(boxes):
     assert all(np.isneginf(e.log_floor_) and np.isneginf(e.log_prior_count_) for e in plain.experts_.values())
     with pytest.raises(ValueError, match="shape_judges"):
         ExpertPredictor(shape_judges="slides").fit(boxes[:2])
+    contact_only = ExpertPredictor(local_judges="translation", popsize=2, maxiter=3).fit(boxes[:4])
+    assert np.isinf(contact_only.experts_["local"].y_bandwidth_[:3]).all()
+    assert np.isfinite(contact_only.experts_["local"].y_bandwidth_[3:]).all()
+    assert np.isfinite(plain.experts_["local"].y_bandwidth_).all()
+    trial = boxes[5]
+    predicted = contact_only.predict_trajectory(trial.model, trial.T_world_object[0], trial.planned_finger)
+    assert np.isfinite(predicted).all()
+    with pytest.raises(ValueError, match="local_judges"):
+        ExpertPredictor(local_judges="turns").fit(boxes[:2])
