@@ -72,7 +72,7 @@ def _timed_pair(pool: ProcessPoolExecutor, trials: list[int], object: str, camer
     return time.perf_counter() - started
 
 
-DE_BUDGETS = ((2, 3), (2, 5), (2, 10), (4, 5), (8, 10), (8, 20))  # (population per dimension, generations)
+DE_BUDGETS = ((2, 3), (2, 5), (2, 10), (4, 5), (4, 10), (8, 10), (8, 20))  # (population per dimension, generations)
 
 
 def bench_push_poe(poe_trials: int = 900, from_dir: Path | None = None, object: str = "polyflap",

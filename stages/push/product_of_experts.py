@@ -15,10 +15,11 @@ frame algebra (similarity transforms) that re-expresses a candidate object motio
 in each expert's frame live in the callables, written elsewhere.
 
 Speed: the whole population is evaluated in one vectorised call per generation, and the budget
-is small, since a 150-step prediction has about a second. The default (``popsize=4``, i.e. 24
-members, ``maxiter=10``, fixed mutation 0.5) finds the optimum of a product of two 6-D Gaussians
-to within about a quarter of the product's standard deviation per coordinate; `dexter bench
-push-poe` gives the forward models' open-loop error and time against the budget.
+is small, since a 150-step prediction has about a second. The default (``popsize=2``, i.e. 12
+members, ``maxiter=10``, fixed mutation 0.5) is the knee of `dexter bench push-poe`'s curve of the
+forward models' open-loop error against the budget: larger populations find the maximum of a
+product of two 6-D Gaussians more exactly (to a median 0.25 of the product's standard deviation
+per coordinate at ``popsize=4``, against 0.37 here) but do not predict pushes better.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from scipy.optimize import differential_evolution
 
 LogDensity = Callable[[np.ndarray], np.ndarray]
 
-DEFAULT_POPSIZE = 4
+DEFAULT_POPSIZE = 2
 DEFAULT_MAXITER = 10
 DEFAULT_MUTATION = 0.5
 DEFAULT_TOL = 0.0

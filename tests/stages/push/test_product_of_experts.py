@@ -24,8 +24,8 @@ def two_gaussians(seed):
 
 @pytest.mark.parametrize("seed", range(8))
 def test_product_of_two_gaussians_peaks_at_the_precision_weighted_mean(seed):
-    """With the default (time-budgeted) settings every coordinate is within 0.6 product sd
-    (median 0.25 over 40 seeds)."""
+    """With the default (time-budgeted) settings every coordinate is within 0.6 product sd on
+    these seeds (median 0.37 over 40 seeds)."""
     means, sds = two_gaussians(seed)
     precision = 1 / sds**2
     expected = np.sum(precision * means, axis=0) / precision.sum(axis=0)
