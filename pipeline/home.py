@@ -10,12 +10,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
+from stages.common.home import PROJECT_ROOT, dexter_home
 
-
-def dexter_home() -> Path:
-    """The folder for caches, Prefect's database and results (`DEXTER_HOME`, default `.dexter/`)."""
-    return Path(os.environ.get("DEXTER_HOME", PROJECT_ROOT / ".dexter")).resolve()
+__all__ = ["PROJECT_ROOT", "cache_dir", "configure_prefect", "dexter_home"]
 
 
 def cache_dir() -> Path:

@@ -1,15 +1,20 @@
 """Fitted models as files: a joblib pickle and beside it `NAME.joblib.json`, saying what it holds.
 
 A joblib file is code: loading one runs whatever it was made to run. So a model file is loaded
-only when its sidecar names its class and the file still has the digest recorded there (a file
-Dexter wrote, unchanged since), or when the user says they trust it. The sidecar also records the
-versions of Dexter and of the libraries whose objects the pickle holds, since a pickle loads
-reliably only under the versions that wrote it.
+only when its sidecar names its class and the file still has the digest recorded there, signed
+with the key of this Dexter home (`DEXTER_HOME/model-key`, made on first use and readable only
+by its owner): a file this home's Dexter wrote, unchanged since. Anyone can write a digest beside
+a file, but not its signature. Other files load only when the user says they trust them. The
+sidecar also records the versions of Dexter and of the libraries whose objects the pickle holds,
+since a pickle loads reliably only under the versions that wrote it.
 """
 
 from __future__ import annotations
 
+import hmac
 import json
+import os
+import secrets
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -17,8 +22,9 @@ from typing import Any
 import joblib
 
 from schemas.errors import InputError
-from stages.common.atomic import AtomicFile
+from stages.common.atomic import AtomicFile, temporary_beside
 from stages.common.digests import file_digest
+from stages.common.home import dexter_home
 
 SIDECAR = ".json"  # `models/x.joblib` is described by `models/x.joblib.json`
 PICKLED_LIBRARIES = ("dexter", "numpy", "scipy", "scikit-learn", "hmmlearn")  # whose versions a sidecar records
@@ -30,8 +36,9 @@ def save_model(model: Any, path: Path) -> Path:
     with AtomicFile(path) as out:
         joblib.dump(model, out.file)
     kind = type(model)
-    description = {"class": f"{kind.__module__}.{kind.__qualname__}", "sha256": file_digest(path), "format": "joblib",
-                   "versions": library_versions()}
+    digest = file_digest(path)
+    description = {"class": f"{kind.__module__}.{kind.__qualname__}", "sha256": digest, "signature": signature(digest),
+                   "format": "joblib", "versions": library_versions()}
     with AtomicFile(sidecar_of(path)) as out:
         out.file.write((json.dumps(description, indent=2) + "\n").encode())
     return path
@@ -64,19 +71,48 @@ def load_model(path: Path, trust: bool = False, expected: type | tuple[type, ...
 
 
 def check_model_file(path: Path) -> None:
-    """Raise an `InputError` naming `path` unless it is a model file Dexter wrote, unchanged since:
-    it exists, its sidecar does, and the file has the digest the sidecar records."""
+    """Raise an `InputError` naming `path` unless it is a model file this Dexter home wrote,
+    unchanged since: it exists, its sidecar does, the file has the digest the sidecar records, and
+    the sidecar's signature of that digest is this home's."""
     if not path.is_file():
         raise InputError("model file not found", source=path, field="model")
+    trust = "A joblib file is code; load it only if you trust it (--set trust_model=true)"
     try:
-        recorded = json.loads(sidecar_of(path).read_text())["sha256"]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise InputError(f"no {sidecar_of(path).name} beside it: not a model file Dexter wrote. A joblib file is "
-                         "code; load it only if you trust it (--set trust_model=true)", source=path,
-                         field="model") from None
+        sidecar = json.loads(sidecar_of(path).read_text())
+        recorded, signed = str(sidecar["sha256"]), str(sidecar.get("signature", ""))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        raise InputError(f"no {sidecar_of(path).name} beside it: not a model file Dexter wrote. {trust}",
+                         source=path, field="model") from None
     if recorded != file_digest(path):
-        raise InputError("changed since Dexter wrote it (its digest differs from its sidecar's); load it only if "
-                         "you trust it (--set trust_model=true)", source=path, field="model")
+        raise InputError(f"changed since Dexter wrote it (its digest differs from its sidecar's). {trust}",
+                         source=path, field="model")
+    if not hmac.compare_digest(signed, signature(recorded)):
+        raise InputError(f"its sidecar is not signed by this Dexter home ({dexter_home()}): written elsewhere or "
+                         f"forged. {trust}", source=path, field="model")
+
+
+def signature(digest: str) -> str:
+    """This home's HMAC-SHA256 of a model file's digest."""
+    return hmac.new(_model_key(), digest.encode(), "sha256").hexdigest()
+
+
+def _model_key() -> bytes:
+    """This home's secret signing key, made on first use: written whole beside its place and linked
+    there, so that runs starting at once agree on one key."""
+    path = dexter_home() / "model-key"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = temporary_beside(path)
+        descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(descriptor, "wb") as out:
+            out.write(secrets.token_bytes(32))
+        try:
+            os.link(temporary, path)
+        except FileExistsError:  # another run made it first: its key stands
+            pass
+        finally:
+            temporary.unlink()
+    return path.read_bytes()
 
 
 def library_versions() -> dict[str, str]:

@@ -9,12 +9,12 @@ registered once: the same mesh again is a no-op, a different mesh under a taken 
 from __future__ import annotations
 
 import json
-import os
 import re
 from pathlib import Path
 
 from schemas.errors import InputError
 from stages.common.atomic import AtomicFile
+from stages.common.home import dexter_home
 from stages.common.mcap_io import RecordingReader
 
 NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -22,8 +22,7 @@ NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 def registry_dir() -> Path:
     """`DEXTER_HOME/objects` (`DEXTER_HOME` defaults to the project's `.dexter/`)."""
-    home = os.environ.get("DEXTER_HOME", Path(__file__).resolve().parents[2] / ".dexter")
-    return Path(home).resolve() / "objects"
+    return dexter_home() / "objects"
 
 
 def register_object(name: str, mesh_obj: bytes, mass: float, source: str | Path) -> Path:

@@ -1,5 +1,6 @@
 """The evaluate stage: bad tables are named, small experiments give the tables the flows promise."""
 
+import hashlib
 import json
 from dataclasses import asdict
 
@@ -88,6 +89,25 @@ def test_a_model_file_dexter_did_not_write_loads_only_if_trusted(tmp_path, table
         load_model(path)
     with pytest.raises(InputError, match="not the model asked for"):
         load_model(foreign, trust=True, expected=dict)
+
+
+def test_a_sidecar_anyone_could_write_does_not_make_a_model_file_trusted(tmp_path, tables, monkeypatch):
+    inputs = {"push_steps": [tables / "push_steps.parquet"], "trials": [tables / "trials.parquet"]}
+    fit_model(tmp_path, inputs, experiment="small", predictor="static", pool_trials=None, finger_radius=0.01,
+              train_dataset="train")
+    path = tmp_path / "models" / "small-static.joblib"
+    sidecar = json.loads(path.with_name(path.name + ".json").read_text())
+    forged = tmp_path / "forged.joblib"
+    joblib.dump(["any object a pickle may hold"], forged)
+    digest = hashlib.sha256(forged.read_bytes()).hexdigest()
+    forged.with_name(forged.name + ".json").write_text(json.dumps({**sidecar, "sha256": digest}))
+    with pytest.raises(InputError, match="not signed by this Dexter home"):
+        load_model(forged)
+    load_model(path)  # this home signed it
+    monkeypatch.setenv("DEXTER_HOME", str(tmp_path / "another-home"))
+    with pytest.raises(InputError, match="not signed by this Dexter home"):
+        load_model(path)
+    assert oct((tmp_path / "another-home" / "model-key").stat().st_mode & 0o777) == "0o600"
 
 
 def test_transfer_tests_on_the_other_data_set_and_its_object(tmp_path, tables):
