@@ -36,7 +36,7 @@ from stages.push.experts import TUNING_PUSHES
 from stages.push.mit_push import TIP_RADIUS, parse_name, scan_mit_push
 from stages.push.noise import NoiseParams
 from stages.push.objects import load_object
-from stages.push.plans import FAMILIES, POLYFLAP_FAMILIES
+from stages.push.plans import FAMILIES, POLYFLAP_FAMILIES, TRIAL_SECONDS
 from stages.push.product_of_experts import DEFAULT_MAXITER, DEFAULT_POPSIZE
 from stages.push.simulate import SAMPLE_HZ
 from stages.push.world import WorldParams
@@ -60,6 +60,8 @@ class RecordingSettings:
     def validate(self) -> None:
         """Reject values no stage could use, naming the key (ranges are checked on resolution)."""
         _check_camera_fps(self.camera.fps, "camera.fps")
+        if self.camera.occluder_from > self.camera.occluder_until:
+            raise InputError("must not come before camera.occluder_from", source="config", field="camera.occluder_until")
 
 
 @dataclass(frozen=True)
@@ -348,20 +350,28 @@ class TrackConfig(TrackingSettings):
     """`track --from D`: D's camera episodes through every tracker."""
 
 
+TRACK_SCENARIOS = ("accuracy", "occlusion", "occlusion_full", "blur", "occlusion_blur")  # `track-exp`'s
+
+
 @dataclass(frozen=True)
 class TrackExpConfig(TrackingSettings):
     """`track-exp`: the tracker paper's experiments on datasets it records with the camera.
 
     `pushes` accuracy pushes of `object`; `hard_pushes` per hard scenario: `occlusion` (the
-    object behind the virtual occluder), `blur` (`topple_object` toppling, filmed with motion
-    blur) and `occlusion_blur` (both).
+    object partly behind the virtual occluder), `occlusion_full` (a panel passing before the
+    camera hides all of it for `occlusion_seconds` from `occlusion_from` into the push), `blur`
+    (`topple_object` toppling, filmed with motion blur) and `occlusion_blur` (both). `scenarios`
+    chooses which run.
     """
 
     object: str = "box"
     topple_object: str = "tall_box"
+    scenarios: tuple[str, ...] = TRACK_SCENARIOS
     pushes: Count = 20
-    hard_pushes: Count = 3
+    hard_pushes: Count = 10
     blur_subframes: Count = 4
+    occlusion_from: Annotated[float, Range(ge=0, le=TRIAL_SECONDS)] = 3.0  # s into the push
+    occlusion_seconds: Annotated[float, Range(gt=0, le=TRIAL_SECONDS)] = 1.5
     camera: CameraParams = field(default_factory=lambda: CameraParams(enabled=True))
 
     def validate(self) -> None:
@@ -371,6 +381,13 @@ class TrackExpConfig(TrackingSettings):
         for key in ("pushes", "hard_pushes", "blur_subframes"):
             if getattr(self, key) < 1:
                 raise InputError("must be at least 1", source="config", field=key)
+        unknown = [name for name in self.scenarios if name not in TRACK_SCENARIOS]
+        if unknown or not self.scenarios:
+            raise InputError(f"unknown scenario '{unknown[0] if unknown else ''}' (known: {', '.join(TRACK_SCENARIOS)})",
+                             source="config", field="scenarios")
+        if self.occlusion_from + self.occlusion_seconds > TRIAL_SECONDS:
+            raise InputError(f"occlusion_from + occlusion_seconds must end within the {TRIAL_SECONDS:g}-s push",
+                             source="config", field="occlusion_seconds")
 
 
 def _check_trackers(trackers: tuple[str, ...]) -> None:

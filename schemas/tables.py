@@ -257,6 +257,10 @@ _TRACK_ERRORS = [
     field("E_max", pa.float64(), "m", "largest E_t"),
     field("lost_fraction", pa.float64(), "1", "share of recorded steps with E_t above the lost bound"),
     field("fps", pa.float64(), "Hz", "frames tracked per second of computing (decoding excluded)"),
+    field("visual_fraction", pa.float64(), "1", "share of frames whose image was used (c above c_th); the "
+          "others were predicted by the motion model alone (Eq. 11)"),
+    field("blind_seconds", pa.float64(), "s", "the longest stretch of consecutive frames without the image: "
+          "how long the tracker went by its motion model alone before it re-acquired the object"),
 ]
 
 TRACK_RESULTS = table(

@@ -21,8 +21,10 @@ from stages.push.evaluate import fit_model
 from stages.push.extract import extract_push
 from stages.track.replay import LOST_BOUND, summarise_track, track_scenario
 
+FULL_OCCLUDER = (0.25, 0.25)  # m: a panel that hides the whole box from the camera, as a passing hand would
 TRAIN_IDS = 10_000_000  # training pushes are numbered from here, apart from the tracked episodes
-SCENARIO_IDS = {"accuracy": 0, "occlusion": 100_000, "blur": 200_000, "occlusion_blur": 300_000}
+SCENARIO_IDS = {"accuracy": 0, "occlusion": 100_000, "blur": 200_000, "occlusion_blur": 300_000,
+                "occlusion_full": 400_000}
 
 
 def track(ctx: RunContext, config: TrackConfig) -> None:
@@ -41,15 +43,19 @@ def track(ctx: RunContext, config: TrackConfig) -> None:
 
 
 def track_exp(ctx: RunContext, config: TrackExpConfig) -> None:
-    """simulate the four scenarios with the camera, and the models' training pushes without →
+    """simulate the chosen scenarios with the camera, and the models' training pushes without →
     model per object → track[SCENARIO] → track-summary → report."""
     blurred = replace(config.camera, blur_subframes=config.blur_subframes)
-    scenarios = {
+    hidden = replace(config.camera, occluder=True, occluder_size=FULL_OCCLUDER, occluder_follows=True,
+                     occluder_from=config.occlusion_from, occluder_until=config.occlusion_from + config.occlusion_seconds)
+    every = {
         "accuracy": (config.object, config.pushes, config.camera),
         "occlusion": (config.object, config.hard_pushes, replace(config.camera, occluder=True)),
+        "occlusion_full": (config.object, config.hard_pushes, hidden),
         "blur": (config.topple_object, config.hard_pushes, blurred),
         "occlusion_blur": (config.topple_object, config.hard_pushes, replace(blurred, occluder=True)),
     }
+    scenarios = {name: every[name] for name in config.scenarios}
     objects = sorted({obj for obj, _, _ in scenarios.values()})
     parts = [DatasetPart(name, obj, "random", [SCENARIO_IDS[name] + i for i in range(count)], camera=camera)
              for name, (obj, count, camera) in scenarios.items()]

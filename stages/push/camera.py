@@ -38,6 +38,12 @@ class CameraParams:
     # fraction of the way from the object's start towards the camera
     occluder_placement: Annotated[float, Range(gt=0, lt=1)] = 0.35
     occluder_texture: str = "stripes"
+    # When the occluder stands in the scene, in seconds from the push's start (the whole push by
+    # default), and whether it moves with the object, re-stood in front of it at every frame (a
+    # hand passing before the camera, hiding all of it) rather than standing where the object began.
+    occluder_from: Annotated[float, Range(ge=0, le=60)] = 0.0
+    occluder_until: Annotated[float, Range(ge=0, le=60)] = 60.0
+    occluder_follows: bool = False
 
 
 class Camera:

@@ -138,6 +138,8 @@ def _simulate_trial(sim: PushWorld, rec: RecordingWriter, trial: int, batch: int
     for tick in range(int(TRIAL_SECONDS * tick_hz) + 1):
         t = tick / tick_hz
         image = None
+        if sim.occluder is not None:
+            _stand_occluder(sim, t, T_start)
         if tick:
             sim.move_finger(plan.finger_at(t))
             image = _advance(sim, PHYSICS_HZ // tick_hz)
@@ -176,10 +178,20 @@ def _advance(sim: PushWorld, substeps: int) -> np.ndarray | None:
     return (total / renders).round().astype(np.uint8)
 
 
+def _stand_occluder(sim: PushWorld, t: float, T_start: np.ndarray) -> None:
+    """The occluder at time `t` of the push: out of the scene outside its time, else in front of
+    the object where it is now (`occluder_follows`) or where it began."""
+    params = sim.camera.params
+    if not params.occluder_from <= t <= params.occluder_until:
+        sim.place_occluder(None)
+    elif params.occluder_follows:
+        sim.place_occluder(sim.object_pos_quat()[0])
+    else:
+        sim.place_occluder(T_start[:3, 3])
+
+
 def _record_camera_setup(rec: RecordingWriter, sim: PushWorld, t0: int, T_start: np.ndarray) -> None:
     camera = sim.camera
-    if sim.occluder is not None:
-        sim.place_occluder(T_start[:3, 3])
     rec.calibration("/camera/calibration", t0, "camera", camera.params.width, camera.params.height, camera.K)
     position, quat = se3.to_pos_quat(camera.T_world_camera)
     rec.transform("/tf", t0, 0, "world", "camera", position, quat)

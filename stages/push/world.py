@@ -149,8 +149,12 @@ class PushWorld:
         pybullet.changeVisualShape(body, -1, textureUniqueId=texture, rgbaColor=[1, 1, 1, 1], **self._p)
         return body
 
-    def place_occluder(self, object_position: np.ndarray) -> None:
-        """Stand the occluder on the line from the object towards the camera, facing the camera."""
+    def place_occluder(self, object_position: np.ndarray | None) -> None:
+        """Stand the occluder on the line from the object towards the camera, facing the camera;
+        None: out of the scene."""
+        if object_position is None:
+            pybullet.resetBasePositionAndOrientation(self.occluder, [0, 0, -1], [0, 0, 0, 1], **self._p)
+            return
         eye = self.camera.T_world_camera[:3, 3]
         along = self.camera.params.occluder_placement
         position = object_position + along * (eye - object_position)

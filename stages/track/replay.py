@@ -86,7 +86,9 @@ def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: st
                 results.append({"experiment": experiment, "scenario": scenario, "motion_model": tracker,
                                 "episode": episode.trial, "frames": len(track.poses),
                                 "E_mean": float(errors.mean()), "E_max": float(errors.max()),
-                                "lost_fraction": float(np.mean(errors > lost_bound)), "fps": track.fps})
+                                "lost_fraction": float(np.mean(errors > lost_bound)), "fps": track.fps,
+                                "visual_fraction": float(np.mean(track.visual[1:])) if len(track.visual) > 1 else 1.0,
+                                "blind_seconds": blind_seconds(track.visual, episode.frame_times_ns)})
                 poses.append(_pose_rows(episode, scenario, tracker, track, errors))
                 tracks[tracker] = track
             if shown:
@@ -116,16 +118,32 @@ def summarise_track(out_dir: Path, inputs: dict, *, experiment: str) -> dict:
                for row in summary.itertuples()}}
 
 
+def blind_seconds(visual: np.ndarray, frame_times_ns: np.ndarray) -> float:
+    """The longest run of frames the image was not used in, from the last frame with it to the
+    first frame with it again (or the episode's end), s."""
+    longest, since, previous = 0.0, None, frame_times_ns[0]
+    for used, t in zip(visual, frame_times_ns):
+        if not used and since is None:
+            since = previous
+        elif used and since is not None:
+            longest, since = max(longest, (t - since) / 1e9), None
+        previous = t
+    if since is not None:
+        longest = max(longest, (frame_times_ns[-1] - since) / 1e9)
+    return float(longest)
+
+
 def summarise(results: pd.DataFrame) -> pd.DataFrame:
-    """Per experiment, scenario and tracker: means over episodes (E_max: the largest).
+    """Per experiment, scenario and tracker: means over episodes (E_max and blind_seconds: the largest).
 
     `E_mean_kept` averages only the episodes the static tracker never lost: the paper compares
     accuracy with and without prediction on those pushes alone (Section VI-A).
     """
     keys = ["experiment", "scenario", "motion_model"]
     grouped = results.groupby(keys, sort=False)
-    table = grouped[["E_mean", "lost_fraction", "fps"]].mean()
+    table = grouped[["E_mean", "lost_fraction", "fps", "visual_fraction"]].mean()
     table["E_max"] = grouped["E_max"].max()
+    table["blind_seconds"] = grouped["blind_seconds"].max()
     table["E_mean_std"] = grouped["E_mean"].std(ddof=0)
     table["episodes"] = grouped.size()
     static = results[results["motion_model"] == "static"]

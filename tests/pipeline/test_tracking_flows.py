@@ -7,6 +7,7 @@ from pipeline import config as configlib
 from pipeline.cli import main
 from pipeline.engine import run_flow
 from pipeline.flows import FLOWS
+from stages.track.particle_filter import FilterParams
 
 SMALL_CAMERA = ["camera.width=160", "camera.height=120", "camera.focal_px=131"]
 FEW_PARTICLES = "filter.particles=20"  # the paper's 100 are for accuracy; 20 still see the object
@@ -40,18 +41,33 @@ def test_track_replays_recorded_episodes_through_every_tracker(filmed, tmp_path)
     assert "| replay | static |" in (run / "report.md").read_text()
 
 
-def test_track_exp_records_and_tracks_its_four_scenarios(tmp_path):
+def test_track_exp_records_and_tracks_its_five_scenarios(tmp_path):
     # Half the frames: what is checked is that every scenario is recorded and tracked.
     run = run_small("track-exp", tmp_path / "run", "pushes=1", "hard_pushes=1", "train_trials=6",
                     "blur_subframes=2", "rerun_episodes=0", 'trackers=["static", "learned"]', FEW_PARTICLES,
                     *SMALL_CAMERA, "camera.fps=15")
     summary = pd.read_parquet(run / "tables" / "track_summary.parquet")
-    assert set(summary["scenario"]) == {"accuracy", "occlusion", "blur", "occlusion_blur"}
+    assert set(summary["scenario"]) == {"accuracy", "occlusion", "occlusion_full", "blur", "occlusion_blur"}
     assert set(summary["motion_model"]) == {"static", "learned"}
+    # Hidden whole from 3 s to 4.5 s: every tracker sets the image aside, and takes it up again after.
+    hidden = summary[summary["scenario"] == "occlusion_full"]
+    assert (hidden["visual_fraction"] < 0.9).all() and (hidden["blind_seconds"] >= 1.5).all(), hidden
+    poses = pd.read_parquet(run / "tables" / "track_poses.parquet")
+    poses = poses[poses["scenario"] == "occlusion_full"]
+    during = poses[poses["time"].between(3.2, 4.4)]
+    assert not during["visual"].any() and (during["confidence"] <= FilterParams().confidence_threshold).all()
+    assert poses[poses["time"] > 5.0]["visual"].mean() > 0.9
     trials = pd.read_parquet(run / "tables" / "trials.parquet")
     assert set(trials["object"]) == {"box", "tall_box"}  # the models' training pushes, per object
     assert sorted((run / "models").glob("*.joblib")) == [run / "models" / "track_box-multi_expert.joblib",
                                                           run / "models" / "track_tall_box-multi_expert.joblib"]
+
+
+def test_track_exp_runs_the_scenarios_asked_for(tmp_path):
+    run = run_small("track-exp", tmp_path / "run", "scenarios=[occlusion_full]", "hard_pushes=1", "rerun_episodes=0",
+                    "trackers=[static]", FEW_PARTICLES, *SMALL_CAMERA, "camera.fps=15")
+    results = pd.read_parquet(run / "tables" / "track_results.parquet")
+    assert set(results["scenario"]) == {"occlusion_full"} and set(results["motion_model"]) == {"static"}
 
 
 def test_tracking_a_run_without_camera_names_the_missing_channel(tmp_path, capsys):
