@@ -128,7 +128,8 @@ def bench_kde_bandwidth(bandwidth_trials: int = 90, from_dir: Path | None = None
 def bench_track_fps(particles: tuple[int, ...] = (50, 100, 200, 400), train_trials: int = 30,
                     object: str = "box") -> list[dict]:
     """Frames per second of the tracker on one core at 640×480 (budget: ≥ 30 fps with 100
-    particles), static and learned motion, as the particle count grows.
+    particles), static, learned and learned_sampling motion (a draw per particle, conditioned on
+    its pose), as the particle count grows.
 
     One camera push of `object` is recorded now; the learned model is a product of experts fitted
     on `train_trials` pushes simulated now. JPEG decoding is not counted (a camera delivers frames).
@@ -147,7 +148,7 @@ def bench_track_fps(particles: tuple[int, ...] = (50, 100, 200, 400), train_tria
         model = load_object(object)
         appearance = appearance_of(model)
         rows = []
-        for tracker in ("static", "learned"):
+        for tracker in ("static", "learned", "learned_sampling"):
             for count in particles:
                 track = track_episode(episode, model, appearance, tracker, predictor, FilterParams(particles=count))
                 rows.append({"tracker": tracker, "particles": count, "width x height":

@@ -244,18 +244,34 @@ class ExpertPredictor(PushPredictor):
                                    np.stack(step.guesses), rng=rng, popsize=self.popsize, maxiter=self.maxiter)
         return T_world_object @ se3.from_euler6(best)
 
-    def sample_step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw, n: int,
-                    rng: np.random.Generator | int | None = None, proposals: int = 4) -> np.ndarray:
-        """(n, 4, 4) object poses after one step, drawn from the product of experts rather than
-        its mode: `proposals` · n draws from the global expert, resampled by the other experts'
-        densities (importance sampling with the global expert as proposal)."""
+    def sample_steps(self, model: ObjectModel, T_world_objects, finger, finger_next, yaw,
+                     rng: np.random.Generator | int | None = None, proposals: int = 4) -> np.ndarray:
+        """(P, 4, 4): each of P object poses after one step, drawn from the product of experts
+        conditioned on that pose: `proposals` draws from its global expert, one of them chosen by
+        the other experts' densities (importance resampling with the global expert as proposal).
+        A tracker's particles each move by their own draw (`stages.track.motion_models`)."""
         rng = np.random.default_rng(rng)
-        step = self._step(model, T_world_object, finger, finger_next, yaw)
-        draws = self.experts_["global"].sample(step.global_, proposals * n, rng)
-        log_weights = step.log_product(draws) - log_density(step.global_, draws)
-        weights = np.exp(log_weights - log_weights.max())
-        chosen = rng.choice(len(draws), size=n, p=weights / weights.sum())
-        return np.asarray(T_world_object) @ se3.from_euler6(draws[chosen])
+        T = np.asarray(T_world_objects, dtype=float)
+        count, experts = len(T), self.experts_
+        fingers, nexts = np.broadcast_to(finger, (count, 3)), np.broadcast_to(finger_next, (count, 3))
+        global_ = experts["global"].condition(frames.global_features(T, fingers, nexts, yaw))
+        draws = experts["global"].sample(global_, proposals, rng)  # (P, proposals, 6)
+        motions = se3.from_euler6(draws)
+        log_weights = np.zeros(draws.shape[:-1])
+        if "local" in experts:
+            T_B_Bl, gap = frames.contact_frames(model, T, fingers, self.finger_radius)
+            local = experts["local"].condition(frames.local_features(T_B_Bl, gap, T, fingers, nexts))
+            in_local = frames.motion_in_frames(motions, T_B_Bl[:, None])
+            log_weights += log_density(local, se3.to_euler6(in_local, assume_valid=True))
+        if "shape" in experts:
+            T_B_S = frames.shape_frames(model)
+            levelled = frames.levelled_frames(T, T_B_S)  # (P, K, 4, 4)
+            shape = experts["shape"].condition(frames.shape_features(T, T_B_S).reshape(count * len(T_B_S), -1))
+            in_shape = se3.to_euler6(frames.motion_in_frames(motions[:, None], levelled[:, :, None]), assume_valid=True)
+            log_weights += log_density(shape, in_shape.reshape(count * len(T_B_S), proposals, 6)).reshape(
+                count, len(T_B_S), proposals).sum(axis=1)
+        chosen = np.argmax(log_weights + rng.gumbel(size=log_weights.shape), axis=1)  # one draw per pose, by weight
+        return T @ motions[np.arange(count), chosen]
 
     def _step(self, model: ObjectModel, T_world_object, finger, finger_next, yaw) -> "_Step":
         """Every expert conditioned on one step's situation, and the product's log density."""
@@ -289,11 +305,10 @@ class ExpertPredictor(PushPredictor):
             back_in_B = frame[:, None] @ in_frames @ se3.inverse(frame)[:, None]
             outcomes.extend(se3.to_euler6(back_in_B, assume_valid=True))
         guesses = [experts["global"].mode(global_)] + [outcome[0] for outcome in outcomes[1:]]
-        return _Step(global_, log_product, outcomes, guesses)
+        return _Step(log_product, outcomes, guesses)
 
 
 class _Step(NamedTuple):
-    global_: Conditioned
     log_product: Callable[[np.ndarray], np.ndarray]
     outcomes: list[np.ndarray]
     guesses: list[np.ndarray]

@@ -299,8 +299,9 @@ class ConditionalKDE(BaseEstimator):
     def sample(
         self, conditioned: Conditioned, n: int, rng: np.random.Generator | int | None = None
     ) -> np.ndarray:
-        """Draws ``(n, d_y)`` outcomes: a neighbour by weight plus Gaussian kernel noise, or, with
-        the prior's share, a draw from the prior. Angle dimensions are wrapped to ``(-pi, pi]``.
+        """Draws ``(..., n, d_y)`` outcomes, ``n`` per conditional of a stack: a neighbour by weight
+        plus Gaussian kernel noise, or, with the prior's share, a draw from the prior. Angle
+        dimensions are wrapped to ``(-pi, pi]``.
 
         Raises:
             ValueError: the density is flat along some dimension (an infinite bandwidth), so
@@ -309,14 +310,16 @@ class ConditionalKDE(BaseEstimator):
         if not np.all(np.isfinite(self.y_bandwidth_)):
             raise ValueError(f"cannot sample outcomes along dimensions of infinite bandwidth {self.y_bandwidth_}")
         rng = np.random.default_rng(rng)
-        k = len(conditioned.outcomes)
-        shares = np.append(conditioned.weights, np.exp(conditioned.prior_log_weight))
-        index = rng.choice(k + 1, size=n, p=shares / shares.sum())
-        from_prior = index == k
-        centres = np.where(from_prior[:, None], self.prior_mean_, conditioned.outcomes[np.minimum(index, k - 1)])
-        spread = np.where(from_prior[:, None], np.sqrt(0.5 / self.prior_half_precision_), self.y_bandwidth_)
-        draws = centres + rng.normal(size=(n, self.Y_.shape[1])) * spread
-        draws[:, self.angle_dims_] = wrap_angle(draws[:, self.angle_dims_])
+        batch, (k, d_y) = conditioned.log_weights.shape[:-1], conditioned.outcomes.shape[-2:]
+        shares = np.concatenate([conditioned.weights, np.exp(conditioned.prior_log_weight)[..., None]], axis=-1)
+        cumulative = np.cumsum(shares / shares.sum(axis=-1, keepdims=True), axis=-1)
+        index = np.minimum((cumulative[..., None, :] < rng.random((*batch, n))[..., None]).sum(axis=-1), k)
+        from_prior = (index == k)[..., None]
+        neighbours = np.take_along_axis(conditioned.outcomes, np.minimum(index, k - 1)[..., None], axis=-2)
+        centres = np.where(from_prior, self.prior_mean_, neighbours)
+        spread = np.where(from_prior, np.sqrt(0.5 / self.prior_half_precision_), self.y_bandwidth_)
+        draws = centres + rng.normal(size=(*batch, n, d_y)) * spread
+        draws[..., self.angle_dims_] = wrap_angle(draws[..., self.angle_dims_])
         return draws
 
 

@@ -4,10 +4,11 @@
 * `learned` (Eq. 7): by the forward model of the push paper, given the recorded finger motion:
   every particle moves by the model's single most likely motion of the object, predicted from the
   tracker's current estimate, as the paper does.
-* `learned_sampling`: each particle moves by its own draw from the model's density (the paper's
-  future work: "the predictor provides only the most likely pose ... we do not make full use yet of
-  the probabilistic framework"), so the cloud keeps the spread of plausible outcomes while the
-  image cannot correct it.
+* `learned_sampling`: each particle moves by its own draw from the model's density conditioned on
+  that particle's pose (the paper's future work: "the predictor provides only the most likely
+  pose ... we do not make full use yet of the probabilistic framework"), so the cloud keeps the
+  spread of plausible outcomes while the image cannot correct it, and a particle the finger does
+  not reach stays where it is.
 
 The forward models predict one step of their training data (15 Hz); the camera runs faster
 (30 Hz). At the first frame of each step the model predicts the step from the tracker's estimate
@@ -30,7 +31,8 @@ MOTION_MODELS = ("static", "learned", "learned_sampling")
 class StaticMotion:
     """Eq. (8): the particles stay where they are."""
 
-    def motion(self, T_world_object: np.ndarray, frame: int, n: int, rng: np.random.Generator) -> np.ndarray:
+    def motion(self, estimate: np.ndarray, particles: np.ndarray | None, frame: int,
+               rng: np.random.Generator) -> np.ndarray:
         return np.eye(4)
 
 
@@ -38,18 +40,19 @@ class LearnedMotion:
     """Eq. (7): the particles move as a push forward model predicts.
 
     Args:
-        predictor: a fitted forward model (`sample_step` is needed for `sampling`).
+        predictor: a fitted forward model (`sample_steps` is needed for `sampling`).
         model: the tracked object's model.
         finger: (F, 3) finger tip centre at every camera frame, world frame, m.
         frames_per_step: camera frames in one step of the predictor (camera fps / its rate).
-        sampling: draw one motion per particle from the model's density instead of its mode.
+        sampling: draw one motion per particle from the model's density at that particle, instead
+            of every particle's moving by its mode at the estimate.
     """
 
     def __init__(self, predictor: PushPredictor, model: ObjectModel, finger: np.ndarray, frames_per_step: int,
                  sampling: bool = False):
         if frames_per_step < 1:
             raise ValueError(f"frames_per_step must be at least 1, got {frames_per_step}")
-        if sampling and not hasattr(predictor, "sample_step"):
+        if sampling and not hasattr(predictor, "sample_steps"):
             raise ValueError(f"{type(predictor).__name__} cannot sample motions; learned_sampling needs an "
                              "expert predictor (single_expert or multi_expert)")
         self.predictor, self.model, self.finger = predictor, model, np.asarray(finger, dtype=float)
@@ -57,12 +60,15 @@ class LearnedMotion:
         self.yaw = push_yaw(self.finger)
         self._share: np.ndarray | None = None  # the current step's motion per frame
 
-    def motion(self, T_world_object: np.ndarray, frame: int, n: int, rng: np.random.Generator) -> np.ndarray:
-        """Body-frame motion from frame `frame` − 1 to `frame`: (4, 4), or (n, 4, 4) when sampling.
+    def motion(self, estimate: np.ndarray, particles: np.ndarray | None, frame: int,
+               rng: np.random.Generator) -> np.ndarray:
+        """Body-frame motion from frame `frame` − 1 to `frame`: (4, 4), or with sampling (P, 4, 4),
+        one per particle of `particles` (P, 4, 4).
 
         The most likely motion is predicted at a step's first frame, from the estimate then, and
         its share serves every frame of the step (one optimisation per step of the model). Draws
-        are made afresh at every frame, since resampling reorders the particles in between."""
+        are made afresh at every frame, from each particle's pose then, since resampling
+        reorders the particles in between."""
         start = frame - 1
         first = start - start % self.frames_per_step
         if self.sampling or start == first or self._share is None:
@@ -71,10 +77,12 @@ class LearnedMotion:
                 return np.eye(4)
             finger, finger_next = self.finger[first], self.finger[end]
             if self.sampling:
-                after = self.predictor.sample_step(self.model, T_world_object, finger, finger_next, self.yaw, n, rng)
+                before = np.asarray(particles)
+                after = self.predictor.sample_steps(self.model, before, finger, finger_next, self.yaw, rng)
             else:
-                after = self.predictor.predict_step(self.model, T_world_object, finger, finger_next, self.yaw)
-            self._share = se3.power(se3.relative(T_world_object, after), 1.0 / (end - first))
+                before = estimate
+                after = self.predictor.predict_step(self.model, estimate, finger, finger_next, self.yaw)
+            self._share = se3.power(se3.relative(before, after), 1.0 / (end - first))
         return self._share
 
 

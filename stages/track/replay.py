@@ -61,7 +61,7 @@ def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: st
                          field="trackers")
     params = FilterParams(**(filter_params or {}))
     predictor = _predictor(inputs.get("predictor", []), trust_model)
-    if "learned_sampling" in trackers and predictor is not None and not hasattr(predictor, "sample_step"):
+    if "learned_sampling" in trackers and predictor is not None and not hasattr(predictor, "sample_steps"):
         raise InputError(f"learned_sampling draws from an expert predictor's density; "
                          f"{type(predictor).__name__} has none (drop it from trackers, or use a "
                          "multi_expert or single_expert model)", source=inputs["predictor"][0], field="trackers")

@@ -59,7 +59,7 @@ def track_episode(episode: CameraEpisode, model: ObjectModel, appearance: Appear
     seconds = 0.0
     for frame, image in enumerate(images, start=1):
         began = time.perf_counter()
-        motion = moves.motion(pf.pose, frame, params.particles, rng)
+        motion = moves.motion(pf.pose, pf.particles, frame, rng)
         estimates.append(pf.step(image, motion))
         seconds += time.perf_counter() - began
     return Track(np.stack([e.pose for e in estimates]), np.array([e.confidence for e in estimates]),
@@ -75,7 +75,7 @@ def _pure_prediction(episode: CameraEpisode, model: ObjectModel, predictor: Push
     poses = [start]
     began = time.perf_counter()
     for frame in range(1, len(episode.finger)):
-        poses.append(poses[-1] @ moves.motion(poses[-1], frame, 1, rng))
+        poses.append(poses[-1] @ moves.motion(poses[-1], None, frame, rng))
     frames = len(poses)
     return Track(np.stack(poses), np.zeros(frames), np.zeros(frames, dtype=bool), [], time.perf_counter() - began)
 

@@ -11,7 +11,7 @@ from stages.push.baselines import ConstantVelocityPredictor, StaticPredictor
 from stages.push.experts import MOTION_BANDWIDTH, SHAPE_HEADINGS, ExpertPredictor, training_samples, turned_about
 from stages.push.extract import extract_push
 from stages.push.noise import NoiseParams
-from stages.push import physics
+from stages.push import frames, physics
 from stages.push.physics import PhysicsPredictor
 from stages.push.frames import contact_frames
 from stages.push.gaussian_process import GaussianProcessPredictor
@@ -107,6 +107,26 @@ def test_multi_expert_beats_static_on_held_out_pushes(boxes):
         learned.append(error(trial, predicted)["E_av"])
         static.append(error(trial, np.repeat(trial.T_world_object[:1], len(predicted), axis=0))["E_av"])
     assert np.mean(learned) < np.mean(static)
+
+
+def test_sampled_steps_are_conditioned_each_on_its_own_pose(boxes):
+    """A tracker's cloud: particles where the finger pushes the box move on with it, on average;
+    particles of the same cloud 3 cm further along the push, out of the finger's reach, stay put
+    (each draw carries the training pushes' observation noise, so only their mean is still)."""
+    predictor = ExpertPredictor(bandwidth_search="none").fit(boxes[:12])
+    for trial in boxes[12:]:
+        touching = np.flatnonzero(contact_frames(trial.model, trial.T_world_object_true, trial.finger, 0.01)[1] < 0.002)
+        step = touching[len(touching) // 2]
+        T, finger, after = trial.T_world_object_true[step], trial.finger[step], trial.finger[step + 1]
+        along = (after - finger) / np.linalg.norm(after - finger)
+        ahead = T.copy()
+        ahead[:3, 3] += 0.03 * along
+        particles = np.stack([T] * 400 + [ahead] * 400)
+        moved = predictor.sample_steps(trial.model, particles, finger, after, frames.push_yaw(trial.finger), rng=2)
+        travel = (moved[:, :3, 3] - particles[:, :3, 3]) @ along
+        pushed, unreached = travel[:400].mean(), travel[400:].mean()
+        assert pushed > 0.3e-3 and abs(unreached) < 0.3 * pushed, (trial.trial, pushed, unreached)
+        assert np.ptp(moved[:400, :3, 3], axis=0).max() > 1e-3  # each its own draw
 
 
 def test_shape_experts_do_not_hold_a_pushed_box_back(boxes):

@@ -63,11 +63,11 @@ def test_learned_motion_spreads_a_predicted_step_over_its_frames(episode):
     T = episode.T_world_object_observed[40]
     frame = 2 * 40 + 1  # the first frame of step 40
     step = se3.relative(T, twin.predict_step(trial.model, T, episode.finger[80], episode.finger[82], moves.yaw))
-    half = moves.motion(T, frame, 1, np.random.default_rng(0))
+    half = moves.motion(T, None, frame, np.random.default_rng(0))
     np.testing.assert_allclose(half @ half, step, atol=1e-9)
-    np.testing.assert_array_equal(moves.motion(T @ half, frame + 1, 1, None), half)  # the step's second frame
+    np.testing.assert_array_equal(moves.motion(T @ half, None, frame + 1, None), half)  # the step's second frame
     sampled = LearnedMotion(predictor, trial.model, episode.finger, 2, sampling=True).motion(
-        T, frame, 50, np.random.default_rng(0))
+        T, np.repeat(T[None], 50, axis=0), frame, np.random.default_rng(0))
     assert sampled.shape == (50, 4, 4)
     assert np.ptp(sampled[:, :3, 3], axis=0).max() > 1e-5  # draws, not one motion
 
@@ -77,14 +77,14 @@ def test_sampled_steps_gather_around_the_predicted_one(episode):
     predictor = ExpertPredictor().fit([trial])
     T, finger, after = trial.T_world_object[30], trial.finger[30], trial.finger[31]
     mode = predictor.predict_step(trial.model, T, finger, after, 0.0)
-    draws = predictor.sample_step(trial.model, T, finger, after, 0.0, 200, rng=1)
+    draws = predictor.sample_steps(trial.model, np.repeat(T[None], 200, axis=0), finger, after, 0.0, rng=1)
     spread = np.linalg.norm(draws[:, :3, 3] - draws[:, :3, 3].mean(axis=0), axis=1).mean()
     assert np.linalg.norm(draws[:, :3, 3].mean(axis=0) - mode[:3, 3]) < 2 * spread + 1e-4
 
 
 def test_motion_models_by_name(episode):
     model = load_object("box")
-    assert np.array_equal(motion_model("static", None, model, episode.finger, 2).motion(np.eye(4), 1, 5, None),
+    assert np.array_equal(motion_model("static", None, model, episode.finger, 2).motion(np.eye(4), None, 1, None),
                           np.eye(4))
     with pytest.raises(ValueError, match="needs a fitted predictor"):
         motion_model("learned", None, model, episode.finger, 2)
