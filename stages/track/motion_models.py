@@ -8,7 +8,7 @@
   that particle's pose (the paper's future work: "the predictor provides only the most likely
   pose ... we do not make full use yet of the probabilistic framework"), so the cloud keeps the
   spread of plausible outcomes while the image cannot correct it, and a particle the finger does
-  not reach stays where it is.
+  not reach stays where it is, on average.
 
 The forward models predict one step of their training data (15 Hz); the camera runs faster
 (30 Hz). At the first frame of each step the model predicts the step from the tracker's estimate
