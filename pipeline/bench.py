@@ -31,25 +31,28 @@ from stages.push.trials import PushTrial, load_trials
 from stages.push.world import WorldParams
 
 
-def _simulate(trials: list[int], object: str, camera: bool) -> float:
-    """Simulate `trials` into a scratch folder; returns the seconds it took."""
+def _simulate(trials: list[int], object: str, renderer: str | None) -> float:
+    """Simulate `trials` into a scratch folder, filmed by `renderer` (None: no camera); returns
+    the seconds it took."""
+    camera = CameraParams(enabled=renderer is not None, renderer=renderer or "composite")
     with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
         started = time.perf_counter()
         simulate_batch(Path(scratch), {}, batch=trials[0], trials=trials, object=object, family="random", seed=0,
-                       world=asdict(WorldParams()), noise=asdict(NoiseParams()),
-                       camera=asdict(CameraParams(enabled=camera)))
+                       world=asdict(WorldParams()), noise=asdict(NoiseParams()), camera=asdict(camera))
         return time.perf_counter() - started
 
 
 def bench_push_sim(trials: int = 8, camera_trials: int = 1, object: str = "polyflap") -> list[dict]:
-    """Trials per second and real-time factor, without and with the 640x480 camera, on 1 and 2 workers.
+    """Trials per second and real-time factor, without the camera and with the 640x480 camera under
+    each renderer (`tiny` renders whole frames, `composite` the moving bodies over a cached
+    table), on 1 and 2 workers; camera rows give their speed against `tiny`'s.
 
     Both runs simulate the same 2·N trials: one worker all of them, two workers half each (in
     worker processes started before the clock runs). Times are the best of interleaved repeats,
     since a shared machine's noise only ever adds time.
     """
     rows = []
-    for camera, count, repeats in ((False, trials, 3), (True, camera_trials, 1)):
+    for renderer, count, repeats in ((None, trials, 3), ("tiny", camera_trials, 1), ("composite", camera_trials, 1)):
         if count < 1:
             continue
         every = list(range(2 * count))
@@ -57,18 +60,21 @@ def bench_push_sim(trials: int = 8, camera_trials: int = 1, object: str = "polyf
         with ProcessPoolExecutor(max_workers=2) as pool:
             list(pool.map(time.sleep, [0.1, 0.1]))  # both workers up before timing
             for _ in range(repeats):  # interleaved, so a slow spell of the machine hits both alike
-                ones.append(_simulate(every, object, camera))
-                twos.append(_timed_pair(pool, every, object, camera))
+                ones.append(_simulate(every, object, renderer))
+                twos.append(_timed_pair(pool, every, object, renderer))
         one, two = min(ones), min(twos)
-        rows.append({"camera": "640x480" if camera else "off", "trials": len(every),
+        rows.append({"camera": f"640x480 {renderer}" if renderer else "off", "trials": len(every),
                      "trials/s (1 worker)": len(every) / one, "x real time (1 worker)": len(every) * TRIAL_SECONDS / one,
                      "trials/s (2 workers)": len(every) / two, "speed-up (2 vs 1)": one / two})
+    tiny = next((row["trials/s (1 worker)"] for row in rows if row["camera"].endswith("tiny")), None)
+    for row in rows:
+        row["x tiny (1 worker)"] = row["trials/s (1 worker)"] / tiny if tiny and row["camera"] != "off" else "—"
     return rows
 
 
-def _timed_pair(pool: ProcessPoolExecutor, trials: list[int], object: str, camera: bool) -> float:
+def _timed_pair(pool: ProcessPoolExecutor, trials: list[int], object: str, renderer: str | None) -> float:
     started = time.perf_counter()
-    list(pool.map(_simulate, [trials[0::2], trials[1::2]], [object] * 2, [camera] * 2))
+    list(pool.map(_simulate, [trials[0::2], trials[1::2]], [object] * 2, [renderer] * 2))
     return time.perf_counter() - started
 
 

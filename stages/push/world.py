@@ -70,6 +70,8 @@ class PushWorld:
         pybullet.setGravity(0.0, 0.0, -9.81, **self._p)
         self.camera = Camera(camera, self.client) if camera is not None and camera.enabled else None
         self.ground = self._make_ground()
+        if self.camera is not None:  # the table alone is in the scene: that is the background
+            self.camera.freeze_background([self.ground])
         self.object = self._make_object()
         inertial = pybullet.getDynamicsInfo(self.object, -1, **self._p)
         self._T_object_inertial = se3.from_pos_quat(np.array(inertial[3]), np.array(inertial[4]))
