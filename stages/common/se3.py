@@ -131,6 +131,17 @@ def to_euler6(T: ArrayLike, assume_valid: bool = False) -> np.ndarray:
     return v
 
 
+def mean(T: ArrayLike, weights: ArrayLike) -> np.ndarray:
+    """Weighted mean of ``(N, 4, 4)`` poses: the mean position, and scipy's rotation mean (the
+    chordal L2 mean). The rotations are taken as valid (products of rotations), which skips
+    scipy's orthonormalisation: the mean of a particle cloud is computed every frame."""
+    T = _as_transform(T)
+    weights = np.asarray(weights, dtype=float)
+    weights = weights / weights.sum()
+    return _assemble(_rotation_of(T[:, :3, :3], assume_valid=True).mean(weights=weights).as_matrix(),
+                     weights @ T[:, :3, 3])
+
+
 def compose(*transforms: ArrayLike) -> np.ndarray:
     """Matrix product of the transforms, left to right; identity if none are given.
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from schemas.errors import InputError
 from stages.common import se3
@@ -125,7 +124,7 @@ class ParticleFilter:
         """
         motion = np.asarray(motion, dtype=float)
         self.particles = self.particles @ motion
-        moved_pose = self.pose @ (motion if motion.ndim == 2 else _mean_pose(motion, np.ones(len(motion))))
+        moved_pose = self.pose @ (motion if motion.ndim == 2 else se3.mean(motion, np.ones(len(motion))))
         params = self.params
         visual = False
         for _ in range(params.iterations):
@@ -144,7 +143,7 @@ class ParticleFilter:
                 else:  # lost in this frame: no noise after all (Eq. 11)
                     self.particles = unperturbed
                 break
-            self.pose = _mean_pose(self.particles, weights)
+            self.pose = se3.mean(self.particles, weights)
             chosen = self._resample(weights)
             chosen[0] = np.argmax(weights)
             self.particles, self.match = self.particles[chosen], match[chosen]
@@ -177,11 +176,3 @@ class ParticleFilter:
         positions = (self.rng.uniform() + np.arange(len(weights))) / len(weights)
         return np.minimum(np.searchsorted(np.cumsum(weights), positions), len(weights) - 1)
 
-
-def _mean_pose(poses: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Weighted mean of poses: mean position, and the rotation mean of scipy (chordal L2)."""
-    weights = weights / weights.sum()
-    mean = np.eye(4)
-    mean[:3, :3] = Rotation.from_matrix(poses[:, :3, :3]).mean(weights=weights).as_matrix()
-    mean[:3, 3] = weights @ poses[:, :3, 3]
-    return mean
