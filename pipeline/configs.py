@@ -354,14 +354,12 @@ TRACK_SCENARIOS = ("accuracy", "occlusion", "occlusion_full", "blur", "occlusion
 
 
 @dataclass(frozen=True)
-class TrackExpConfig(TrackingSettings):
-    """`track-exp`: the tracker paper's experiments on datasets it records with the camera.
-
-    `pushes` accuracy pushes of `object`; `hard_pushes` per hard scenario: `occlusion` (the
-    object partly behind the virtual occluder), `occlusion_full` (a panel passing before the
-    camera hides all of it for `occlusion_seconds` from `occlusion_from` into the push), `blur`
-    (`topple_object` toppling, filmed with motion blur) and `occlusion_blur` (both). `scenarios`
-    chooses which run.
+class ScenarioSettings(RecordingSettings):
+    """The tracker paper's scenarios, recorded with the camera: `pushes` accuracy pushes of
+    `object`; `hard_pushes` per hard scenario: `occlusion` (the object partly behind the virtual
+    occluder), `occlusion_full` (a panel passing before the camera hides all of it for
+    `occlusion_seconds` from `occlusion_from` into the push), `blur` (`topple_object` toppling,
+    filmed with motion blur) and `occlusion_blur` (both). `scenarios` chooses which run.
     """
 
     object: str = "box"
@@ -388,6 +386,36 @@ class TrackExpConfig(TrackingSettings):
         if self.occlusion_from + self.occlusion_seconds > TRIAL_SECONDS:
             raise InputError(f"occlusion_from + occlusion_seconds must end within the {TRIAL_SECONDS:g}-s push",
                              source="config", field="occlusion_seconds")
+
+
+@dataclass(frozen=True)
+class TrackExpConfig(ScenarioSettings, TrackingSettings):
+    """`track-exp`: the tracker paper's experiments on the scenarios it records with the camera,
+    every tracker over every episode."""
+
+
+@dataclass(frozen=True)
+class TrackBootstrapConfig(ScenarioSettings):
+    """`track-bootstrap`: the tracker learns its motion model from its own tracks of `film_pushes`
+    filmed pushes of `object`, over `rounds` rounds, each tracking the scenarios (the first is
+    also where the models' predictions are scored) with the latest model."""
+
+    scenarios: tuple[str, ...] = ("accuracy", "occlusion_full")
+    pushes: Count = 10
+    film_pushes: Count = 30
+    rounds: Count = 3
+    filter: FilterParams = field(default_factory=FilterParams)
+    lost_bound: float = 0.02  # m: E_t above this counts as lost
+
+    def validate(self) -> None:
+        super().validate()
+        if self.film_pushes < 2:
+            raise InputError("must be at least 2 (the learner needs pushes to learn from)", source="config",
+                             field="film_pushes")
+        if self.rounds < 1:
+            raise InputError("must be at least 1", source="config", field="rounds")
+        if self.lost_bound <= 0:
+            raise InputError("must be positive", source="config", field="lost_bound")
 
 
 def _check_trackers(trackers: tuple[str, ...]) -> None:

@@ -280,6 +280,37 @@ TRACK_SUMMARY = table(
      field("episodes_kept", pa.int32(), "1", "episodes the static tracker never lost")],
 )
 
+_BOOTSTRAP_KEYS = [
+    field("round", pa.int32(), "", "learning round: 0 before any model was learned from tracks, r ≥ 1 "
+          "tracks with the model learned from round r − 1's tracks"),
+    field("scenario", pa.string(), "", "scenario tracked, or `film` for the pushes the models learn from"),
+    field("motion_model", pa.string(), "", "static; bootstrapped (the model learned from tracks); or "
+          "ground_truth (for reference: the same learner on the film's true poses)"),
+]
+
+BOOTSTRAP_EPISODES = table(
+    "bootstrap_episodes",
+    "One row per track-bootstrap round, scenario, motion model and episode.",
+    [*_BOOTSTRAP_KEYS, field("episode", pa.int32(), "", "episode (trial) id"),
+     field("E_mean", pa.float64(), "m", "mean E_t over the episode's recorded steps (Eq. 14)"),
+     field("lost_fraction", pa.float64(), "1", "share of recorded steps with E_t above the lost bound")],
+)
+
+BOOTSTRAP_RESULTS = table(
+    "bootstrap_results",
+    "One row per track-bootstrap round, scenario and motion model, over its episodes.",
+    [*_BOOTSTRAP_KEYS, field("episodes", pa.int32(), "1", "episodes tracked"),
+     field("E_mean", pa.float64(), "m", "mean over episodes of E_mean"),
+     field("E_mean_std", pa.float64(), "m", "standard deviation over episodes of E_mean"),
+     field("lost_fraction", pa.float64(), "1", "mean over episodes of the lost fraction"),
+     field("predictor_E_av_norm", pa.float64(), "1", "the motion model's open-loop E_av^norm against the truth "
+           "on the test scenario's pushes, from their planned finger paths; null for static"),
+     field("vs_static", pa.float64(), "m", "mean paired difference of E_mean to the static tracker, same episodes"),
+     field("vs_static_low", pa.float64(), "m", "its 95 % interval, low end"),
+     field("vs_static_high", pa.float64(), "m", "its 95 % interval, high end"),
+     field("vs_static_p", pa.float64(), "1", "Wilcoxon signed-rank p-value of the paired difference")],
+)
+
 _PADS = ("finger1_proximal", "finger1_distal", "finger2_proximal", "finger2_distal", "finger3_proximal",
          "finger3_distal")
 _MOMENTS = ("m00", "m10", "m01", "m20", "m11", "m02")

@@ -16,7 +16,7 @@ from pipeline.checks import check_camera_recordings, check_grasp_recordings, che
 from pipeline.configs import (DemoConfig, Exp1Config, Exp2Config, GraspClosedLoopConfig, GraspExpConfig, GraspHierarchyConfig,
                               GraspKlrConfig, GraspPrimitivesConfig, GraspRealConfig, GraspSamplesConfig, GraspSimConfig,
                               ImportBts3Config, ImportMitPushConfig, PushAblationConfig, PushExperimentConfig, PushRealConfig, PushSimConfig,
-                              SelfExtendConfig, TrackConfig, TrackExpConfig)
+                              SelfExtendConfig, TrackBootstrapConfig, TrackConfig, TrackExpConfig)
 from schemas.errors import InputError
 
 
@@ -75,6 +75,10 @@ FLOWS = {
         FlowSpec("track-exp", "tracker paper experiments: accuracy, occlusion, blur, occlusion with blur; "
                               "with and without the learned motion model", TrackExpConfig,
                  "pipeline.flows.tracking:track_exp", check_push_recordings),
+        FlowSpec("track-bootstrap", "the tracker learns its motion model from its own tracks of filmed pushes, no "
+                                    "ground truth: static first, then each round's model, against static and a "
+                                    "model learned from the truth", TrackBootstrapConfig,
+                 "pipeline.flows.tracking:track_bootstrap", check_push_recordings),
         FlowSpec("grasp-sim", "balanced stable and unstable grasps of each object by the three-finger hand with "
                               "tactile pads: simulate, label by the physical test, record, extract", GraspSimConfig,
                  "pipeline.flows.grasping:grasp_sim", check_grasp_recordings),

@@ -1,5 +1,6 @@
 """The tracker flows: `track --from D` replays D's camera episodes; `track-exp` records the tracker
-paper's scenarios and replays them.
+paper's scenarios and replays them; `track-bootstrap` learns the motion model from the tracker's
+own tracks of filmed pushes, round after round.
 
 Each learned tracker needs a forward model of the tracked object: the config's `model` file, or a
 `multi_expert` fitted on `train_trials` pushes of that object simulated without a camera.
@@ -12,17 +13,20 @@ from pathlib import Path
 
 from dashboards.blueprints import FLOW_BLUEPRINTS
 from pipeline.checks import has_camera
-from pipeline.configs import TrackConfig, TrackExpConfig, TrackingSettings
+from pipeline.configs import ScenarioSettings, TrackBootstrapConfig, TrackConfig, TrackExpConfig, TrackingSettings
 from pipeline.flows.recordings import DatasetPart, recordings_from, simulate_parts
 from pipeline.run import RunContext
 from schemas.errors import InputError
 from stages.common.mcap_io import RecordingReader
 from stages.push.evaluate import fit_model
+from stages.push.camera import CameraParams
 from stages.push.extract import extract_push
+from stages.track.bootstrap import FILM, bootstrap_reference, bootstrap_round, summarise_bootstrap
 from stages.track.replay import LOST_BOUND, summarise_track, track_scenario
 
 FULL_OCCLUDER = (0.25, 0.25)  # m: a panel that hides the whole box from the camera, as a passing hand would
 TRAIN_IDS = 10_000_000  # training pushes are numbered from here, apart from the tracked episodes
+FILM_IDS = 20_000_000  # and track-bootstrap's film from here
 SCENARIO_IDS = {"accuracy": 0, "occlusion": 100_000, "blur": 200_000, "occlusion_blur": 300_000,
                 "occlusion_full": 400_000}
 
@@ -45,6 +49,49 @@ def track(ctx: RunContext, config: TrackConfig) -> None:
 def track_exp(ctx: RunContext, config: TrackExpConfig) -> None:
     """simulate the chosen scenarios with the camera, and the models' training pushes without →
     model per object → track[SCENARIO] → track-summary → report."""
+    scenarios = _scenarios(config)
+    objects = sorted({obj for obj, _, _ in scenarios.values()})
+    by_dataset = _by_dataset(simulate_parts(ctx, _scenario_parts(scenarios) + _training_parts(config, objects), config))
+    training = [path for name, paths in by_dataset.items() if name.startswith("train_") for path in paths]
+    models = _forward_models(ctx, config, objects, training)
+    _track(ctx, config, "track-exp", {name: (by_dataset[name], models.get(obj))
+                                      for name, (obj, _, _) in scenarios.items()})
+
+
+def track_bootstrap(ctx: RunContext, config: TrackBootstrapConfig) -> None:
+    """simulate the film and the scenarios with the camera → extract → bootstrap[0] (static) →
+    bootstrap[1..rounds] (each with the model the round before learned from its tracks), beside
+    bootstrap-reference (the learner on the film's truth) → bootstrap-summary → report."""
+    scenarios = _scenarios(config)
+    film = DatasetPart(FILM, config.object, "random", [FILM_IDS + i for i in range(config.film_pushes)],
+                       camera=config.camera)
+    by_dataset = _by_dataset(simulate_parts(ctx, [film] + _scenario_parts(scenarios), config))
+    tables = ctx.run("extract", extract_push, {"camera_trials": 0},
+                     {"episodes": [path for paths in by_dataset.values() for path in paths]})
+    inputs = {FILM: by_dataset[FILM], "push_steps": [tables["tables/push_steps.parquet"]],
+              "trials": [tables["tables/trials.parquet"]],
+              **{f"episodes-{name}": by_dataset[name] for name in scenarios}}
+    settings = {"scenarios": list(scenarios), "finger_radius": config.world.finger_radius,
+                "filter_params": asdict(config.filter), "lost_bound": config.lost_bound, "seed": config.seed}
+    reference = ctx.submit("bootstrap-reference", bootstrap_reference, settings, inputs)
+    outputs, model = [], []
+    for number in range(config.rounds + 1):
+        output = ctx.run(f"bootstrap[{number}]", bootstrap_round,
+                         {**settings, "round_number": number, "rounds": config.rounds}, {**inputs, "model": model})
+        outputs.append(output)
+        model = [path for path in output.values() if path.suffix == ".joblib"]
+    outputs += ctx.wait([reference], label="bootstrap-reference")
+    parts = [path for output in outputs for path in output.values()]
+    test = next(iter(scenarios))
+    ctx.run("bootstrap-summary", summarise_bootstrap, {"test_scenario": test},
+            {"episodes": [p for p in parts if p.name.startswith("bootstrap-") and p.suffix == ".parquet"],
+             "poses": [p for p in parts if p.name.startswith("bootstrap_poses-")],
+             "models": [p for p in parts if p.suffix == ".joblib"],
+             "push_steps": inputs["push_steps"], "trials": inputs["trials"], "test_episodes": by_dataset[test]})
+
+
+def _scenarios(config: ScenarioSettings) -> dict[str, tuple[str, int, CameraParams]]:
+    """The chosen scenarios: per name, the object pushed, how many pushes and the camera filming them."""
     blurred = replace(config.camera, blur_subframes=config.blur_subframes)
     hidden = replace(config.camera, occluder=True, occluder_size=FULL_OCCLUDER, occluder_follows=True,
                      occluder_from=config.occlusion_from, occluder_until=config.occlusion_from + config.occlusion_seconds)
@@ -55,17 +102,20 @@ def track_exp(ctx: RunContext, config: TrackExpConfig) -> None:
         "blur": (config.topple_object, config.hard_pushes, blurred),
         "occlusion_blur": (config.topple_object, config.hard_pushes, replace(blurred, occluder=True)),
     }
-    scenarios = {name: every[name] for name in config.scenarios}
-    objects = sorted({obj for obj, _, _ in scenarios.values()})
-    parts = [DatasetPart(name, obj, "random", [SCENARIO_IDS[name] + i for i in range(count)], camera=camera)
-             for name, (obj, count, camera) in scenarios.items()]
-    by_dataset: dict[str, list[Path]] = {}
-    for path in simulate_parts(ctx, parts + _training_parts(config, objects), config):
-        by_dataset.setdefault(_metadata_of(path, "dataset"), []).append(path)
-    training = [path for name, paths in by_dataset.items() if name.startswith("train_") for path in paths]
-    models = _forward_models(ctx, config, objects, training)
-    _track(ctx, config, "track-exp", {name: (by_dataset[name], models.get(obj))
-                                      for name, (obj, _, _) in scenarios.items()})
+    return {name: every[name] for name in config.scenarios}
+
+
+def _scenario_parts(scenarios: dict[str, tuple[str, int, CameraParams]]) -> list[DatasetPart]:
+    return [DatasetPart(name, obj, "random", [SCENARIO_IDS[name] + i for i in range(count)], camera=camera)
+            for name, (obj, count, camera) in scenarios.items()]
+
+
+def _by_dataset(paths: list[Path]) -> dict[str, list[Path]]:
+    """Recordings grouped by the data set they belong to."""
+    grouped: dict[str, list[Path]] = {}
+    for path in paths:
+        grouped.setdefault(_metadata_of(path, "dataset"), []).append(path)
+    return grouped
 
 
 def _needs_model(config: TrackingSettings) -> bool:

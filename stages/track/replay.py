@@ -89,7 +89,7 @@ def track_scenario(out_dir: Path, inputs: dict, *, experiment: str, scenario: st
                                 "lost_fraction": float(np.mean(errors > lost_bound)), "fps": track.fps,
                                 "visual_fraction": float(np.mean(track.visual[1:])) if len(track.visual) > 1 else 1.0,
                                 "blind_seconds": blind_seconds(track.visual, episode.frame_times_ns)})
-                poses.append(_pose_rows(episode, scenario, tracker, track, errors))
+                poses.append(pose_rows(episode, scenario, tracker, track, errors))
                 tracks[tracker] = track
             if shown:
                 log_episode(rec, episode, model, tracks)
@@ -188,7 +188,9 @@ def plot_errors_over_time(poses: pd.DataFrame, path: Path, title: str) -> None:
     _finish(figure, axes[0][-1], f"{title}: error over time", path)
 
 
-def _pose_rows(episode, scenario: str, tracker: str, track, errors: np.ndarray) -> pd.DataFrame:
+def pose_rows(episode, scenario: str, tracker: str, track, errors: np.ndarray) -> pd.DataFrame:
+    """The `track_poses` rows of one track: per frame its pose, confidence and whether the image
+    was used, and E_t at the frames of recorded steps."""
     position, quat = se3.to_pos_quat(track.poses)
     frame_error = np.full(len(track.poses), np.nan)
     frame_error[episode.step_frames] = errors

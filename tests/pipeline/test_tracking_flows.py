@@ -76,3 +76,22 @@ def test_tracking_a_run_without_camera_names_the_missing_channel(tmp_path, capsy
     err = capsys.readouterr().err.strip()
     assert status == 2 and len(err.splitlines()) == 1
     assert "/camera/calibration" in err and "batch-0000.mcap" in err
+
+
+def test_track_bootstrap_learns_from_its_own_tracks_round_after_round(tmp_path):
+    run = run_small("track-bootstrap", tmp_path / "run", "film_pushes=3", "pushes=2", 'scenarios=["accuracy"]',
+                    "rounds=2", FEW_PARTICLES, *SMALL_CAMERA, "camera.fps=15")
+    results = pd.read_parquet(run / "tables" / "bootstrap_results.parquet")
+    keys = set(zip(results["round"], results["scenario"], results["motion_model"]))
+    assert keys == {(0, "accuracy", "static"), (0, "film", "static"), (0, "accuracy", "ground_truth"),
+                    (1, "accuracy", "bootstrapped"), (1, "film", "bootstrapped"),
+                    (2, "accuracy", "bootstrapped"), (2, "film", "bootstrapped")}
+    learned = results[results["motion_model"] != "static"]
+    assert learned["predictor_E_av_norm"].between(0, 10).all() and learned["vs_static"].notna().all()
+    # each round learned from different tracks, so its model predicts differently
+    per_round = results[results["motion_model"] == "bootstrapped"].drop_duplicates("round")["predictor_E_av_norm"]
+    assert per_round.nunique() == 2
+    assert sorted(p.name for p in (run / "models").glob("*.joblib")) == [
+        "bootstrap-ground_truth.joblib", "bootstrap-r1.joblib", "bootstrap-r2.joblib"]
+    assert (run / "figures" / "bootstrap.png").is_file() and (run / "rerun" / "bootstrap.rrd").is_file()
+    assert "| 1 | accuracy | bootstrapped |" in (run / "report.md").read_text()
