@@ -6,6 +6,7 @@ two-worker figures run the same work in two processes, as the Dask runner's work
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -16,6 +17,7 @@ import numpy as np
 
 from schemas.errors import InputError
 from stages.common import metrics
+from stages.common.atomic import AtomicFile
 from stages.common.intervals import half_width, paired_difference
 from stages.common.parquet_io import read_table
 from stages.grasp.extract import extract_grasps
@@ -303,6 +305,40 @@ def bench_grasp_plan(objects: tuple[str, ...] = ("cylinder", "box", "pitcher", "
 BENCHMARKS = {"push-sim": bench_push_sim, "push-poe": bench_push_poe, "kde-bandwidth": bench_kde_bandwidth,
               "track-fps": bench_track_fps, "grasp-sim": bench_grasp_sim, "grasp-classify": bench_grasp_classify,
               "grasp-plan": bench_grasp_plan}
+
+
+SPEED = {"push-sim": "trials/s (1 worker)", "push-poe": "s per push", "track-fps": "fps",
+         "grasp-sim": "grasps/s (1 worker)"}  # the figure `against` compares, per benchmark
+
+
+def save_rows(path: Path, figures: dict[str, list[dict]]) -> None:
+    """Write the benchmarks' rows as JSON (atomically), for a later run to compare `against`."""
+    with AtomicFile(path) as out:
+        out.file.write(json.dumps(figures, indent=1, default=float).encode())
+
+
+def against(name: str, rows: list[dict], path: Path) -> list[dict]:
+    """The rows with their speed figure beside the same row's figure in a saved run (its text and
+    integer columns must match) and the ratio now/then; rows the saved run lacks are left as they are."""
+    try:
+        saved = json.loads(Path(path).read_text()).get(name, [])
+    except (OSError, ValueError) as error:
+        raise InputError(f"cannot read saved figures ({error})", source=path, field="--against") from None
+    column = SPEED.get(name)
+    if column is None or not saved:
+        return rows
+
+    def key(row: dict) -> tuple:
+        return tuple((k, v) for k, v in row.items() if isinstance(v, (str, int)) and not isinstance(v, bool))
+
+    before = {key(row): row.get(column) for row in saved}
+    result = []
+    for row in rows:
+        then = before.get(key(row))
+        if isinstance(then, (int, float)) and then > 0:
+            row = {**row, f"{column} before": float(then), "x before": row[column] / then}
+        result.append(row)
+    return result
 
 
 def print_rows(name: str, rows: list[dict]) -> None:

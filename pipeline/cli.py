@@ -89,6 +89,9 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--grasp-attempts", type=int, default=10, help="grasp-sim: grasps per worker")
     bench.add_argument("--from", dest="from_dir", type=Path,
                        help="push-poe, kde-bandwidth, grasp-classify: learn from this run's tables instead")
+    bench.add_argument("--save", type=Path, help="also write the figures to this JSON file")
+    bench.add_argument("--against", type=Path,
+                       help="print each speed beside the same row's in a file --save wrote (an earlier version's)")
     bench.set_defaults(handler=_bench)
 
     serve = verbs.add_parser("serve", help="serve a flow as a Prefect deployment on a cron schedule")
@@ -182,7 +185,7 @@ def _view(args) -> int:
 
 
 def _bench(args) -> int:
-    from pipeline.bench import BENCHMARKS, print_rows
+    from pipeline.bench import BENCHMARKS, against, print_rows, save_rows
 
     if args.name is not None and args.name not in BENCHMARKS:
         raise InputError(f"unknown benchmark '{args.name}' (known: {', '.join(BENCHMARKS)})", source="bench")
@@ -197,8 +200,12 @@ def _bench(args) -> int:
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
                "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts),
                "grasp-classify": dict(from_dir=args.from_dir), "grasp-plan": {}}
+    figures = {}
     for name in [args.name] if args.name else list(BENCHMARKS):
-        print_rows(name, BENCHMARKS[name](**options[name]))
+        figures[name] = BENCHMARKS[name](**options[name])
+        print_rows(name, against(name, figures[name], args.against) if args.against else figures[name])
+    if args.save:
+        save_rows(args.save, figures)
     return 0
 
 
