@@ -121,7 +121,10 @@ def window_around(camera: PinholeCamera, T_world_object: np.ndarray, corners: np
 def project(camera: PinholeCamera, T_world_object: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pixel coordinates (P, N, 2) and depths (P, N) of object-frame points (N, 3) under P poses."""
     in_camera = _in_camera(camera, np.asarray(T_world_object), points)
-    uv, depth, _ = _pinhole(camera, in_camera)
+    depth = in_camera[..., 2]
+    safe = np.where(depth > 1e-6, depth, 1e-6)
+    K = camera.K
+    uv = np.stack([K[0, 0] * in_camera[..., 0] / safe + K[0, 2], K[1, 1] * in_camera[..., 1] / safe + K[1, 2]], -1)
     return uv, depth
 
 
@@ -131,15 +134,6 @@ def _in_camera(camera: PinholeCamera, T_world_object: np.ndarray, points: np.nda
     P = len(T_camera_object)
     turned = (T_camera_object[:, :3, :3].reshape(3 * P, 3) @ points.T).reshape(P, 3, -1)
     return (turned + T_camera_object[:, :3, 3:]).swapaxes(1, 2)
-
-
-def _pinhole(camera: PinholeCamera, in_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pixel coordinates, depths and safe (positive) depths of camera-frame points."""
-    depth = in_camera[..., 2]
-    safe = np.where(depth > 1e-6, depth, 1e-6)
-    K = camera.K
-    uv = np.stack([K[0, 0] * in_camera[..., 0] / safe + K[0, 2], K[1, 1] * in_camera[..., 1] / safe + K[1, 2]], -1)
-    return uv, depth, safe
 
 
 @dataclass(frozen=True)
@@ -184,11 +178,12 @@ def _pixels(camera: PinholeCamera, cues: ImageCues, x: np.ndarray, y: np.ndarray
     the window, or behind the camera, is clipped onto the window's blank rim (`image_cues`), so it
     scores nothing without a mask. Indices are formed in float32, exact below 2²⁴ pixels."""
     height, width = cues.hue.shape
-    inverse_depth = np.where(z > 1e-6, 1.0 / np.maximum(z, 1e-6), np.float32(-1e9))
+    inverse_depth = 1.0 / np.maximum(z, 1e-6)
     K = camera.K.astype(np.float32)
     u = x * inverse_depth
     u *= K[0, 0]
     u += K[0, 2] - cues.origin[0] + 0.5  # the nearest pixel is the floor of this
+    np.copyto(u, -1.0, where=z <= 1e-6)  # behind the camera: onto the rim
     v = y * inverse_depth
     v *= K[1, 1]
     v += K[1, 2] - cues.origin[1] + 0.5
@@ -202,7 +197,8 @@ def _pixels(camera: PinholeCamera, cues: ImageCues, x: np.ndarray, y: np.ndarray
 
 
 def _lookup(cues: ImageCues, uv: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`_pixels` for pixel coordinates already projected (float64, as `project` gives them)."""
+    """Flat indices into the cues' window of pixel coordinates already projected (as `project`
+    gives them), clipped, and whether each lands in front of the camera, inside the window."""
     height, width = cues.hue.shape
     u = np.rint(uv[..., 0]).astype(np.intp) - cues.origin[0]
     v = np.rint(uv[..., 1]).astype(np.intp) - cues.origin[1]
