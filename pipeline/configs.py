@@ -398,12 +398,14 @@ class TrackExpConfig(ScenarioSettings, TrackingSettings):
 class TrackBootstrapConfig(ScenarioSettings):
     """`track-bootstrap`: the tracker learns its motion model from its own tracks of `film_pushes`
     filmed pushes of `object`, over `rounds` rounds, each tracking the scenarios (the first is
-    also where the models' predictions are scored) with the latest model."""
+    also where the models' predictions are scored) with the latest model, the tracks smoothed
+    over `smooth_seconds` before each model learns from them."""
 
     scenarios: tuple[str, ...] = ("accuracy", "occlusion_full")
     pushes: Count = 10
     film_pushes: Count = 30
     rounds: Count = 3
+    smooth_seconds: Annotated[float, Range(ge=0, le=TRIAL_SECONDS)] = 1.0  # tracks are smoothed over this before learning
     filter: FilterParams = field(default_factory=FilterParams)
     lost_bound: float = 0.02  # m: E_t above this counts as lost
 

@@ -77,7 +77,8 @@ def track_bootstrap(ctx: RunContext, config: TrackBootstrapConfig) -> None:
     outputs, model = [], []
     for number in range(config.rounds + 1):
         output = ctx.run(f"bootstrap[{number}]", bootstrap_round,
-                         {**settings, "round_number": number, "rounds": config.rounds}, {**inputs, "model": model})
+                         {**settings, "round_number": number, "rounds": config.rounds,
+                          "smooth_seconds": config.smooth_seconds}, {**inputs, "model": model})
         outputs.append(output)
         model = [path for path in output.values() if path.suffix == ".joblib"]
     outputs += ctx.wait([reference], label="bootstrap-reference")

@@ -2,7 +2,11 @@
 its own motion model, with no ground truth (the tracker paper's intended next step).
 
 Round 0 tracks a film of pushes with the static motion model and fits the product of experts on
-the *tracked* poses (and the measured finger): all a robot with a camera would have. Round r ≥ 1
+the *tracked* poses (and the measured finger): all a robot with a camera would have. A particle
+filter's estimate jitters from frame to frame by more than a push moves the object in a step, and a
+learner of one-step motions learns that jitter; since a whole track is at hand, it is smoothed first
+over `smooth_seconds` (Savitzky-Golay, quadratic, on positions and on quaternions kept in one
+hemisphere and renormalised: fine for the few degrees a step turns). Round r ≥ 1
 tracks the scenarios and the film again with that model as the motion model, and fits the next
 model on the new tracks. For reference, the same learner fitted on the film's true poses tracks
 the same scenarios (`ground_truth`). The truth is read only to score: E_t of the tracks, and each
@@ -17,6 +21,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from scipy.signal import savgol_filter
 
 from schemas.errors import InputError
 from stages.common import metrics, se3
@@ -28,6 +33,7 @@ from stages.common.rerun_log import Recording
 from stages.push.evaluate import make_predictor
 from stages.push.objects import load_object
 from stages.push.predictor import PushPredictor
+from stages.push.simulate import SAMPLE_HZ
 from stages.push.trials import PushTrial, load_trials
 from stages.track.appearance import appearance_of
 from stages.track.episodes import CameraEpisode, camera_episodes
@@ -42,8 +48,8 @@ EVALUATION_POINTS = 100  # surface points per push for the predictors' E_av^norm
 
 
 def bootstrap_round(out_dir: Path, inputs: dict, *, round_number: int, rounds: int, scenarios: list[str],
-                    finger_radius: float, filter_params: dict | None = None, lost_bound: float = LOST_BOUND,
-                    seed: int = 0) -> dict:
+                    finger_radius: float, smooth_seconds: float, filter_params: dict | None = None,
+                    lost_bound: float = LOST_BOUND, seed: int = 0) -> dict:
     """Stage `bootstrap[ROUND]`: track the scenarios and the film with this round's motion model
     (static in round 0, else the model of `inputs["model"]`), and unless it is the last round fit
     the next model on the film's tracks.
@@ -63,7 +69,7 @@ def bootstrap_round(out_dir: Path, inputs: dict, *, round_number: int, rounds: i
     summary = {"round": round_number, "motion_model": motion,
                **{f"E_mean {s} (mm)": mean_mm(rows, s) for s in [*scenarios, FILM]}}
     if round_number < rounds:
-        trials = tracked_trials(film_tracks, _film_trials(inputs))
+        trials = tracked_trials(film_tracks, _film_trials(inputs), smooth_seconds)
         model = make_predictor(LEARNER, finger_radius).fit(trials)
         save_model(model, out_dir / "models" / f"bootstrap-r{round_number + 1}.joblib")
         summary["next model trained on"] = f"{len(trials)} tracked pushes"
@@ -135,9 +141,11 @@ def bootstrap_table(episodes: pd.DataFrame, predictor_errors: dict[str, float]) 
                                                "vs_static_low", "vs_static_high", "vs_static_p"])
 
 
-def tracked_trials(tracks: list[tuple[CameraEpisode, Track]], trials: list[PushTrial]) -> list[PushTrial]:
-    """The film's pushes as the tracker saw them: its poses at the recorded steps, in place of the
-    observed and the true ones alike, so no truth can reach the learner."""
+def tracked_trials(tracks: list[tuple[CameraEpisode, Track]], trials: list[PushTrial],
+                   smooth_seconds: float = 0.0) -> list[PushTrial]:
+    """The film's pushes as the tracker saw them: its poses at the recorded steps (smoothed over
+    `smooth_seconds`, 0: as tracked), in place of the observed and the true ones alike, so no
+    truth can reach the learner."""
     by_trial = {t.trial: t for t in trials}
     result = []
     for episode, track in tracks:
@@ -145,12 +153,26 @@ def tracked_trials(tracks: list[tuple[CameraEpisode, Track]], trials: list[PushT
             raise InputError(f"episode {episode.trial} has no row in the film's trials table", source=FILM,
                              field="trial")
         trial = by_trial[episode.trial]
-        poses = track.poses[episode.step_frames]
+        poses = smooth_poses(track.poses[episode.step_frames], round(smooth_seconds * SAMPLE_HZ))
         if len(poses) != len(trial.T_world_object):
             raise InputError(f"episode {episode.trial}: {len(poses)} recorded steps in the recording, "
                              f"{len(trial.T_world_object)} in push_steps", source=FILM, field="step")
         result.append(replace(trial, T_world_object=poses, T_world_object_true=poses))
     return result
+
+
+def smooth_poses(T: np.ndarray, window: int) -> np.ndarray:
+    """(T, 4, 4) poses smoothed by a quadratic Savitzky-Golay filter over `window` steps (made odd,
+    at most the track's length); fewer than 3 steps: unchanged."""
+    window = min(window, len(T))
+    window -= 1 - window % 2
+    if window < 3:
+        return T
+    position, quat = se3.to_pos_quat(T)
+    quat = quat * np.sign(np.sum(quat * quat[:1], axis=1, keepdims=True) + 1e-12)
+    position = savgol_filter(position, window, 2, axis=0)
+    quat = savgol_filter(quat, window, 2, axis=0)
+    return se3.from_pos_quat(position, quat / np.linalg.norm(quat, axis=1, keepdims=True))
 
 
 def plot_bootstrap(results: pd.DataFrame, path: Path, test_scenario: str) -> None:

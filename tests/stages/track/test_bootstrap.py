@@ -8,7 +8,7 @@ from schemas.errors import InputError
 from stages.common import se3
 from stages.push.objects import load_object
 from stages.push.trials import PushTrial
-from stages.track.bootstrap import bootstrap_table, tracked_trials
+from stages.track.bootstrap import bootstrap_table, smooth_poses, tracked_trials
 from stages.track.tracking import Track
 
 
@@ -42,3 +42,17 @@ def test_the_table_pairs_each_model_with_static_on_the_same_episodes():
     assert table.loc["bootstrapped", "predictor_E_av_norm"] == 0.5
     assert table.loc["ground_truth", "predictor_E_av_norm"] == 0.4
     assert np.isnan(table.loc["static", "predictor_E_av_norm"]) and np.isnan(table.loc["static", "vs_static"])
+
+
+def test_smoothing_takes_the_jitter_out_of_a_track_and_keeps_its_motion():
+    steps = 61
+    rng = np.random.default_rng(0)
+    truth = se3.from_euler6(np.column_stack([np.zeros((steps, 2)), np.linspace(0, 0.5, steps),
+                                             np.linspace(0, 0.1, steps), np.zeros((steps, 2))]))
+    jitter = se3.from_euler6(rng.normal(size=(steps, 6)) * [0.005, 0.005, 0.01, 0.002, 0.002, 0.002])
+    tracked = truth @ jitter
+    smoothed = smooth_poses(tracked, 15)
+    error = lambda T: np.linalg.norm(T[:, :3, 3] - truth[:, :3, 3], axis=1).mean()
+    assert error(smoothed) < 0.5 * error(tracked)
+    assert se3.rotation_angle(se3.relative(smoothed, truth)).mean() < 0.5 * se3.rotation_angle(jitter).mean()
+    np.testing.assert_array_equal(smooth_poses(tracked, 2), tracked)  # too short a window: as tracked
