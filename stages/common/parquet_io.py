@@ -17,7 +17,9 @@ from schemas.errors import InputError
 from schemas.tables import table_schema
 from stages.common.atomic import AtomicFile
 
-_ARROW_ERRORS = (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError)
+# What pyarrow raises on a damaged file; a flipped byte in a column name of the footer surfaces
+# as the name's failing to decode.
+_ARROW_ERRORS = (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError, UnicodeDecodeError)
 
 
 def _kind(type_: pa.DataType) -> str:
