@@ -317,21 +317,28 @@ def save_rows(path: Path, figures: dict[str, list[dict]]) -> None:
         out.file.write(json.dumps(figures, indent=1, default=float).encode())
 
 
-def against(name: str, rows: list[dict], path: Path) -> list[dict]:
-    """The rows with their speed figure beside the same row's figure in a saved run (its text and
-    integer columns must match) and the ratio now/then; rows the saved run lacks are left as they are."""
+def load_saved(path: Path) -> dict[str, list[dict]]:
+    """Figures `save_rows` wrote, read before any benchmark runs so that a bad file fails at once."""
     try:
-        saved = json.loads(Path(path).read_text()).get(name, [])
+        saved = json.loads(Path(path).read_text())
     except (OSError, ValueError) as error:
         raise InputError(f"cannot read saved figures ({error})", source=path, field="--against") from None
+    if not isinstance(saved, dict):
+        raise InputError("saved figures must map benchmark names to rows", source=path, field="--against")
+    return saved
+
+
+def against(name: str, rows: list[dict], saved: dict[str, list[dict]]) -> list[dict]:
+    """The rows with their speed figure beside the same row's figure in saved figures (its text and
+    integer columns must match) and the ratio now/then; rows the saved run lacks are left as they are."""
     column = SPEED.get(name)
-    if column is None or not saved:
+    if column is None or not saved.get(name):
         return rows
 
     def key(row: dict) -> tuple:
         return tuple((k, v) for k, v in row.items() if isinstance(v, (str, int)) and not isinstance(v, bool))
 
-    before = {key(row): row.get(column) for row in saved}
+    before = {key(row): row.get(column) for row in saved[name]}
     result = []
     for row in rows:
         then = before.get(key(row))

@@ -185,7 +185,7 @@ def _view(args) -> int:
 
 
 def _bench(args) -> int:
-    from pipeline.bench import BENCHMARKS, against, print_rows, save_rows
+    from pipeline.bench import BENCHMARKS, against, load_saved, print_rows, save_rows
 
     if args.name is not None and args.name not in BENCHMARKS:
         raise InputError(f"unknown benchmark '{args.name}' (known: {', '.join(BENCHMARKS)})", source="bench")
@@ -200,10 +200,11 @@ def _bench(args) -> int:
                "kde-bandwidth": dict(bandwidth_trials=args.bandwidth_trials, from_dir=args.from_dir),
                "track-fps": {}, "grasp-sim": dict(grasp_attempts=args.grasp_attempts),
                "grasp-classify": dict(from_dir=args.from_dir), "grasp-plan": {}}
+    saved = load_saved(args.against) if args.against else {}
     figures = {}
     for name in [args.name] if args.name else list(BENCHMARKS):
         figures[name] = BENCHMARKS[name](**options[name])
-        print_rows(name, against(name, figures[name], args.against) if args.against else figures[name])
+        print_rows(name, against(name, figures[name], saved))
     if args.save:
         save_rows(args.save, figures)
     return 0

@@ -416,6 +416,11 @@ class TrackBootstrapConfig(ScenarioSettings):
                              field="film_pushes")
         if self.rounds < 1:
             raise InputError("must be at least 1", source="config", field="rounds")
+        other = [name for name in self.scenarios if name in ("blur", "occlusion_blur")]
+        if other:
+            raise InputError(f"scenario '{other[0]}' pushes topple_object, whose motion the film of `object` does "
+                             "not teach (choose among accuracy, occlusion, occlusion_full)", source="config",
+                             field="scenarios")
         if self.lost_bound <= 0:
             raise InputError("must be positive", source="config", field="lost_bound")
 
