@@ -34,7 +34,7 @@ from stages.push.evaluate import make_predictor
 from stages.push.objects import load_object
 from stages.push.predictor import PushPredictor
 from stages.push.simulate import SAMPLE_HZ
-from stages.push.trials import PushTrial, load_trials
+from stages.push.trials import PushTrial, load_trials, poses_of
 from stages.track.appearance import appearance_of
 from stages.track.episodes import CameraEpisode, camera_episodes
 from stages.track.particle_filter import FilterParams
@@ -123,13 +123,14 @@ def bootstrap_table(episodes: pd.DataFrame, predictor_errors: dict[str, float]) 
     to the static tracker on the same episodes, and the model's E_av^norm (keyed as
     `_model_key` names them: `r1`, `r2`, … and `ground_truth`)."""
     static = episodes[episodes["motion_model"] == "static"].set_index(["scenario", "episode"])["E_mean"]
+    model_of = {"static": None, "ground_truth": "ground_truth"}  # else the round's model, `rR`
     rows = []
     for (round_, scenario, motion), group in episodes.groupby(["round", "scenario", "motion_model"], sort=True):
+        model = model_of.get(motion, f"r{round_}")
         row = {"round": int(round_), "scenario": scenario, "motion_model": motion, "episodes": len(group),
                "E_mean": float(group["E_mean"].mean()), "E_mean_std": float(group["E_mean"].std(ddof=0)),
                "lost_fraction": float(group["lost_fraction"].mean()),
-               "predictor_E_av_norm": predictor_errors.get("ground_truth" if motion == "ground_truth"
-                                                           else f"r{round_}", np.nan) if motion != "static" else np.nan}
+               "predictor_E_av_norm": predictor_errors.get(model, np.nan) if model else np.nan}
         paired = static.reindex(pd.MultiIndex.from_arrays([group["scenario"], group["episode"]]))
         if motion != "static" and paired.notna().all() and len(group) > 1:
             versus = paired_difference(group["E_mean"].to_numpy(), paired.to_numpy())
@@ -276,9 +277,6 @@ def _log_rounds(path: Path, test_episodes: list[Path], poses: pd.DataFrame) -> N
     tracks = {}
     for name, rows in poses[poses["episode"] == episode.trial].groupby("tracker", sort=False):
         rows = rows.sort_values("frame")
-        position = rows[[f"pose_{a}" for a in "xyz"]].to_numpy()
-        quat = rows[[f"pose_{a}" for a in ("qx", "qy", "qz", "qw")]].to_numpy()
-        tracks[name] = Track(se3.from_pos_quat(position, quat), rows["confidence"].to_numpy(),
-                             rows["visual"].to_numpy(), [], 0.0)
+        tracks[name] = Track(poses_of(rows, "pose"), rows["confidence"].to_numpy(), rows["visual"].to_numpy(), [], 0.0)
     with Recording(path, "dexter", "track-bootstrap") as rec:
         log_episode(rec, episode, load_object(episode.object), tracks)
