@@ -191,33 +191,39 @@ def _simulate_into(folder: Path, trials: list[int], object: str) -> None:
                    world=asdict(WorldParams()), noise=asdict(NoiseParams()))
 
 
-def _simulate_grasps(shards: list[int], attempts: int, object: str, strategy: str) -> float:
+def _simulate_grasps(shards: list[int], attempts: int, object: str, strategy: str, contact: str) -> float:
     """`attempts` grasp attempts per shard into a scratch folder (every one made: the classes are
-    never full); returns the seconds it took."""
+    never full), the pads reading by `contact`; returns the seconds it took."""
     with tempfile.TemporaryDirectory(prefix="dexter-bench-") as scratch:
         started = time.perf_counter()
         for shard in shards:
             simulate_grasps(Path(scratch), {}, object=object, strategy=strategy, scales=[0.75, 1.0, 1.25],
                             shard=shard, stable=attempts, unstable=attempts, max_attempts=attempts, seed=0,
-                            world={}, tactile={}, shake={}, setup={})
+                            world={}, tactile={"contact": contact}, shake={}, setup={})
         return time.perf_counter() - started
 
 
 def bench_grasp_sim(grasp_attempts: int = 10, object: str = "cylinder", strategy: str = "side") -> list[dict]:
     """Simulated grasps per second (approach, closing, recording, the physical test) on 1 and 2
-    workers; the papers' RobWorkSim took about 2 s per grasp on a quad-core.
+    workers, with the pads' area contact (the default) and with pybullet's contact points; the
+    papers' RobWorkSim took about 2 s per grasp on a quad-core.
 
     Both runs make the same 2·N attempts: one worker all of them, two workers half each.
     """
+    rows = []
     with ProcessPoolExecutor(max_workers=2) as pool:
         list(pool.map(time.sleep, [0.1, 0.1]))  # both workers up before timing
-        one = _simulate_grasps([0, 1], grasp_attempts, object, strategy)
-        started = time.perf_counter()
-        list(pool.map(_simulate_grasps, [[0], [1]], [grasp_attempts] * 2, [object] * 2, [strategy] * 2))
-        two = time.perf_counter() - started
-    total = 2 * grasp_attempts
-    return [{"grasps": total, "object": object, "strategy": strategy, "s per grasp (1 worker)": one / total,
-             "grasps/s (1 worker)": total / one, "grasps/s (2 workers)": total / two, "speed-up (2 vs 1)": one / two}]
+        for contact in ("area", "point"):
+            one = _simulate_grasps([0, 1], grasp_attempts, object, strategy, contact)
+            started = time.perf_counter()
+            list(pool.map(_simulate_grasps, [[0], [1]], [grasp_attempts] * 2, [object] * 2, [strategy] * 2,
+                          [contact] * 2))
+            two = time.perf_counter() - started
+            total = 2 * grasp_attempts
+            rows.append({"grasps": total, "object": object, "strategy": strategy, "contact": contact,
+                         "s per grasp (1 worker)": one / total, "grasps/s (1 worker)": total / one,
+                         "grasps/s (2 workers)": total / two, "speed-up (2 vs 1)": one / two})
+    return rows
 
 
 def bench_grasp_classify(from_dir: Path | None = None, per_class: int = 20) -> list[dict]:

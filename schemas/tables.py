@@ -363,6 +363,12 @@ GRASPS = table(
         field("epsilon_force", pa.float64(), "1", "largest ball in the grasp wrench space, forces (per N of grip)"),
         field("epsilon_torque", pa.float64(), "m", "largest ball in the grasp wrench space, torques (per N)"),
         field("epsilon_cmc", pa.float64(), "m", "distance of the contacts' centroid to the centre of mass"),
+        field("stable_analytic", pa.bool_(), "", "the TRO paper's label for simulated grasps: all three ε within "
+              "the analytic thresholds set beforehand (ε_force > 0.1, ε_torque > 0, ε_cmc ≤ 3 cm)"),
+        field("pressed_texels", pa.float64(), "1", "at the static state, mean over the pads touched of texels above "
+              "3 σ of the noise"),
+        field("saturated_fraction", pa.float64(), "1", "at the static state, the fraction of those texels at "
+              "saturation"),
     ],
 )
 
@@ -380,6 +386,11 @@ GRASP_COUNTS = table(
         field("unstable", pa.int64(), "1", "recorded grasps labelled unstable"),
         *[field(level, pa.int64(), "1", f"recorded grasps whose last stage passed was '{level}'")
           for level in ("none", "reached", "lifted", "transported", "rotated", "pushed")],
+        field("stable_analytic", pa.int64(), "1", "recorded grasps the analytic thresholds call stable"),
+        field("labels_agree", pa.float64(), "1", "fraction of recorded grasps whose analytic label is the physical one"),
+        field("pressed_texels", pa.float64(), "1", "mean over the grasps of their pressed texels per pad touched"),
+        field("saturated_fraction", pa.float64(), "1", "mean over the grasps of their fraction of pressed texels "
+              "saturated"),
     ],
 )
 

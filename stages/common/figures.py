@@ -13,8 +13,10 @@ from stages.common.atomic import AtomicFile  # noqa: E402
 
 
 def save_figure(figure: plt.Figure, path: Path) -> None:
-    """Lay out `figure`, write it to `path` as PNG at its own resolution (atomically), free it."""
-    figure.tight_layout()
+    """Lay out `figure` (unless it brings its own layout engine), write it to `path` as PNG at its
+    own resolution (atomically), free it."""
+    if figure.get_layout_engine() is None:
+        figure.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with AtomicFile(path) as out:
         figure.savefig(out.file, format="png")

@@ -22,6 +22,7 @@ Conventions:
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -60,19 +61,41 @@ def _rotation_of(matrices: np.ndarray, assume_valid: bool = False) -> Rotation:
 def identity(batch_shape: int | tuple[int, ...] = ()) -> np.ndarray:
     """Returns identity transforms of shape ``(*batch_shape, 4, 4)``."""
     shape = (batch_shape,) if isinstance(batch_shape, int) else tuple(batch_shape)
+    if not shape:
+        return np.eye(4)
     return np.broadcast_to(np.eye(4), (*shape, 4, 4)).copy()
 
 
 def from_pos_quat(position: ArrayLike, quat_xyzw: ArrayLike) -> np.ndarray:
     """Builds transforms from positions ``(..., 3)`` [m] and quaternions ``(..., 4)``.
 
-    Quaternions are ``(x, y, z, w)`` and need not be unit length (scipy
-    normalises them); ``q`` and ``-q`` give the same transform. Batch axes of
-    the two inputs broadcast against each other.
+    Quaternions are ``(x, y, z, w)`` and need not be unit length (they are
+    normalised); ``q`` and ``-q`` give the same transform. Batch axes of the two
+    inputs broadcast against each other. Written out in closed form: simulation
+    loops convert a pose per body per physics step, where `Rotation`'s per-call
+    cost dominates.
     """
     position = _as_array(position, (3,), "position")
     quat = _as_array(quat_xyzw, (4,), "quat_xyzw")
-    rotation = Rotation.from_quat(quat.reshape(-1, 4)).as_matrix()
+    if quat.ndim == 1 and position.ndim == 1:  # one pose: plain floats are several times faster
+        x, y, z, w = quat.tolist()
+        norm = x * x + y * y + z * z + w * w
+        if norm == 0.0:
+            raise ValueError("Found zero norm quaternions in `quat`.")
+        s = 2.0 / norm
+        px, py, pz = position.tolist()
+        return np.array([[1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w), px],
+                         [s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w), py],
+                         [s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y), pz],
+                         [0.0, 0.0, 0.0, 1.0]])
+    norm = np.einsum("...i,...i->...", quat, quat)
+    if np.any(norm == 0.0):
+        raise ValueError("Found zero norm quaternions in `quat`.")
+    x, y, z, w = np.moveaxis(quat, -1, 0)
+    s = 2.0 / norm
+    rotation = np.stack([1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w),
+                         s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w),
+                         s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)], axis=-1)
     return _assemble(rotation.reshape(*quat.shape[:-1], 3, 3), position)
 
 
@@ -83,8 +106,29 @@ def to_pos_quat(T: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     equal quaternions despite the ``q`` / ``-q`` ambiguity.
     """
     T = _as_transform(T)
+    if T.ndim == 2:  # one pose: Shepperd's method in plain floats, several times faster than `Rotation`
+        return T[:3, 3].copy(), _matrix_quat(T[:3, :3].tolist())
     quat = _rotation_of(T[..., :3, :3]).as_quat(canonical=True)
     return T[..., :3, 3].copy(), quat.reshape(*T.shape[:-2], 4)
+
+
+def _matrix_quat(R: list[list[float]]) -> np.ndarray:
+    """The canonical unit quaternion (x, y, z, w) of a rotation matrix, from its largest diagonal
+    combination (numerically safe for every rotation)."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = R
+    trace = m00 + m11 + m22
+    if trace >= max(m00, m11, m22):
+        q = [m21 - m12, m02 - m20, m10 - m01, 1.0 + trace]
+    elif m00 >= m11 and m00 >= m22:
+        q = [1.0 + m00 - m11 - m22, m01 + m10, m02 + m20, m21 - m12]
+    elif m11 >= m22:
+        q = [m01 + m10, 1.0 + m11 - m00 - m22, m12 + m21, m02 - m20]
+    else:
+        q = [m02 + m20, m12 + m21, 1.0 + m22 - m00 - m11, m10 - m01]
+    quat = np.array(q) / math.sqrt(sum(v * v for v in q))
+    if quat[3] < 0.0 or (quat[3] == 0.0 and quat[np.flatnonzero(quat)[0]] < 0.0):
+        quat = -quat
+    return quat
 
 
 def from_euler6(v: ArrayLike) -> np.ndarray:
@@ -156,6 +200,11 @@ def inverse(T: ArrayLike) -> np.ndarray:
     Exact and cheaper than a general matrix inverse; turns ``T_I_A`` into ``T_A_I``.
     """
     T = _as_transform(T)
+    if T.ndim == 2:
+        inverted = np.eye(4)
+        inverted[:3, :3] = T[:3, :3].T
+        inverted[:3, 3] = -(T[:3, :3].T @ T[:3, 3])
+        return inverted
     rotation_t = np.swapaxes(T[..., :3, :3], -1, -2)
     position = -np.einsum("...ij,...j->...i", rotation_t, T[..., :3, 3])
     return _assemble(rotation_t, position)

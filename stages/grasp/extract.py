@@ -8,6 +8,7 @@ over the grasp's samples, and the six pads as images.
 
 from __future__ import annotations
 
+import json
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -24,10 +25,12 @@ from stages.common.parquet_io import write_table
 from stages.common.figures import save_figure
 from stages.common.rerun_log import Recording
 from stages.grasp import hand
+from stages.grasp.execution import analytic_stable
 from stages.grasp.kinematics import LINKS, HandKinematics
 from stages.grasp.moments import MOMENTS, image_moments
 from stages.grasp.objects import grasp_object
 from stages.grasp.physical_test import LEVELS
+from stages.grasp.tactile import DISTAL, PROXIMAL, TactileParams, contact_summary
 
 TEXEL_PIXELS = 8  # each texel as an 8 × 8 block in the viewer
 ROW_SPACING = 0.5  # m between the grasps shown side by side
@@ -56,6 +59,10 @@ def extract_grasps(out_dir: Path, inputs: dict, *, rerun_grasps: int = 2, bluepr
     write_table(grasps, tables / "grasps.parquet", "grasps")
     write_table(counts, tables / "grasp_counts.parquet", "grasp_counts")
     _plot_levels(counts, out_dir / "figures" / "grasp_levels.png")
+    if len(grasps):
+        checked = sensor_check_grasp(grasps)
+        plot_pads(checked, {name: stack[-1] for name, stack in images[checked["grasp"]]["pads"].items()},
+                  out_dir / "figures" / "pads.png")
     shown = _chosen(grasps, rerun_grasps)
     with Recording(out_dir / "rerun" / "grasps.rrd", "dexter", "grasp-sim", blueprint=blueprint) as rec, \
             HandKinematics() as kinematics:
@@ -77,6 +84,7 @@ def read_grasp_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[s
     """
     with RecordingReader(path) as reader:
         reader.require(GRASP_TOPICS)
+        sensor = _sensor(path, reader.metadata())
         tactile_times, tactile = _messages(reader, "/grasp/tactile")
         joint_times, joints = _messages(reader, "/grasp/joints")
         hand_times, _, hand_p, hand_q = reader.poses("/grasp/hand_pose")
@@ -92,7 +100,7 @@ def read_grasp_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[s
     if sum(counts) != len(tactile):
         raise InputError("the results' sample counts do not add up to the tactile frames", source=path,
                          field="/grasp/result")
-    rows, extras, start = [], {}, 0
+    rows, extras, contact, start = [], {}, [], 0
     for result, count in zip(results, counts):
         grasp, window = result["grasp"], slice(start, start + count)
         with _malformed(path, "/grasp/tactile"):
@@ -106,6 +114,7 @@ def read_grasp_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[s
             if any(m["grasp"] != grasp or list(m["names"]) != list(hand.JOINTS) for m in joints[window]):
                 raise ValueError(f"joints of grasp '{grasp}' are out of order or not named {list(hand.JOINTS)}")
             positions = np.array([m["positions"] for m in joints[window]], dtype=float).reshape(count, len(hand.JOINTS))
+        contact.append(contact_summary([stack[-1] for stack in pads.values()], sensor))
         for name, stack in pads.items():
             for moment, values in zip(MOMENTS, image_moments(stack).T):
                 columns[f"{name}_{moment}"] = values
@@ -118,7 +127,16 @@ def read_grasp_recording(path: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[s
     sequences = pd.concat(rows, ignore_index=True) if rows else _empty("grasp_sequences")
     with _malformed(path, "/grasp/result"):
         grasps = _grasp_rows(results, hand_p, hand_q, object_p, object_q) if results else _empty("grasps")
+    if results:
+        grasps["pressed_texels"], grasps["saturated_fraction"] = np.array(contact).T
     return sequences, grasps, extras
+
+
+def _sensor(path: Path, metadata: dict) -> TactileParams:
+    """The pads' sensor model the recording was made with (its noise and saturation)."""
+    with _malformed(path, "metadata"):
+        recorded = json.loads(metadata["grasps"]["tactile"])
+        return TactileParams(noise=float(recorded["noise"]), saturation=int(recorded["saturation"]))
 
 
 def _messages(reader: RecordingReader, topic: str) -> tuple[np.ndarray, list[dict]]:
@@ -170,14 +188,18 @@ def _attempts(path: Path) -> dict:
 
 
 def grasp_counts(grasps: pd.DataFrame, attempts: pd.DataFrame) -> pd.DataFrame:
-    """Per object and strategy: attempts, misses, recorded grasps by class and by level."""
+    """Per object and strategy: attempts, misses, recorded grasps by class and by level, how often
+    the analytic label agrees with the physical one, and how much of the pads the presses reached."""
     keys = ["object", "strategy"]
     tried = attempts.groupby(keys, sort=True)[["attempts", "misses"]].sum()
     levels = pd.crosstab([grasps["object"], grasps["strategy"]], grasps["level"]).reindex(columns=LEVELS, fill_value=0)
     classes = grasps.groupby(keys)["stable"].agg(grasps="size", stable="sum")
     classes["unstable"] = classes["grasps"] - classes["stable"]
+    classes["stable_analytic"] = grasps.groupby(keys)["stable_analytic"].sum()
     table = tried.join(classes, how="left").join(levels, how="left").fillna(0).astype("int64")
-    return table.reset_index()
+    agree = (grasps["stable"] == grasps["stable_analytic"]).groupby([grasps["object"], grasps["strategy"]]).mean()
+    contact = grasps.groupby(keys)[["pressed_texels", "saturated_fraction"]].mean()
+    return table.join(agree.rename("labels_agree"), how="left").join(contact, how="left").reset_index()
 
 
 def _plot_levels(counts: pd.DataFrame, path: Path) -> None:
@@ -215,8 +237,37 @@ def _grasp_rows(results: list[dict], hand_p, hand_q, object_p, object_q) -> pd.D
             row.update(zip([f"{prefix}_{s}" for s in ("x", "y", "z", "qx", "qy", "qz", "qw")], [*position, *quat]))
         for key in ("slip_translation", "slip_rotation", "epsilon_cmc"):
             row[key] = np.nan if result[key] is None else result[key]
+        row["stable_analytic"] = analytic_stable(row)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def sensor_check_grasp(grasps: pd.DataFrame) -> pd.Series:
+    """The grasp a user would check the pads on: the first cylinder side grasp (a real pad shows
+    a stripe there), else the first grasp."""
+    side = grasps[(grasps["object"] == "cylinder") & (grasps["strategy"] == "side")]
+    return (side if len(side) else grasps).iloc[0]
+
+
+def plot_pads(grasp: pd.Series, images: dict[str, np.ndarray], path: Path) -> None:
+    """The six pads' readings at the static state, laid out as on the fingers (distal above
+    proximal, the tip at the top), with how many texels the press reached."""
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(2, len(hand.FINGERS), figsize=(7.5, 6.5), layout="constrained",
+                                gridspec_kw={"height_ratios": [DISTAL.rows, PROXIMAL.rows]})
+    for column, finger in enumerate(hand.FINGERS):
+        for row, segment in enumerate(("distal", "proximal")):
+            shown = axes[row][column].imshow(np.flipud(images[f"{finger}_{segment}"]), cmap="inferno", vmin=0,
+                                             vmax=4095, interpolation="nearest")
+            axes[row][column].set_title(f"{finger} {segment}", fontsize=9)
+            axes[row][column].set_xticks([])
+            axes[row][column].set_yticks([])
+    figure.colorbar(shown, ax=axes, shrink=0.6, label="reading (12-bit counts)")
+    figure.suptitle(f"{grasp['grasp']}: {grasp['object']} {grasp['strategy']} grasp at its static state\n"
+                    f"{grasp['pressed_texels']:.1f} texels pressed per pad touched, "
+                    f"{100 * grasp['saturated_fraction']:.1f} % of them saturated", fontsize=10)
+    save_figure(figure, path)
 
 
 def _chosen(grasps: pd.DataFrame, per_class: int) -> pd.DataFrame:

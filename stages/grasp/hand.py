@@ -51,15 +51,17 @@ class Pad:
     name: str  # e.g. "finger1_proximal"
     shape: PadShape
     start: float
+    segment_length: float  # m, the segment's inner face from the joint
 
     @property
     def link(self) -> str:
         return f"{self.name}_link"
 
 
-PADS = tuple(Pad(f"{finger}_{segment}", shape, start) for finger in FINGERS
-             for segment, shape, start in (("proximal", PROXIMAL, (PROXIMAL_LENGTH - PROXIMAL.size[0]) / 2),
-                                           ("distal", DISTAL, DISTAL_LENGTH - DISTAL.size[0] - 0.002)))
+PADS = tuple(Pad(f"{finger}_{segment}", shape, start, length) for finger in FINGERS
+             for segment, shape, start, length in (
+                 ("proximal", PROXIMAL, (PROXIMAL_LENGTH - PROXIMAL.size[0]) / 2, PROXIMAL_LENGTH),
+                 ("distal", DISTAL, DISTAL_LENGTH - DISTAL.size[0] - 0.002, DISTAL_LENGTH)))
 
 
 def finger_bases() -> dict[str, tuple[float, float, float]]:

@@ -15,7 +15,9 @@ of about 350 of 4095 in the texel under a 1 N press, so that a pad saturates nea
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -52,6 +54,17 @@ class TactileParams:
     noise: NonNegative = 5.0  # counts, standard deviation of the reading noise
     saturation: PositiveInt = 4095  # 12-bit readings
     subsamples: PositiveInt = 6  # rectangle-rule points per texel side: within 1 % of the exact integral
+    # How a press reaches the texels: `area`, shared by the compliant layer (`pad_layer`), or
+    # `point`, pybullet's contact points as they are.
+    contact: Literal["area", "point"] = "area"
+    # The layer: the seed gives neither value; these are a soft silicone cover's (assumed).
+    layer_thickness: Positive = 0.003  # m
+    layer_modulus: Positive = 1.0e6  # Pa, Young's modulus
+
+    @property
+    def layer_stiffness(self) -> float:
+        """The layer's spring rate per area, N/m³."""
+        return self.layer_modulus / self.layer_thickness
 
 
 def deformation(x_mm: np.ndarray, y_mm: np.ndarray, normal_force: np.ndarray, params: TactileParams) -> np.ndarray:
@@ -83,9 +96,47 @@ def ideal_image(shape: PadShape, points: np.ndarray, normal_forces: np.ndarray, 
 
 def pad_image(shape: PadShape, points: np.ndarray, normal_forces: np.ndarray, params: TactileParams,
               rng: np.random.Generator | None = None) -> np.ndarray:
-    """(rows, cols) uint16 readings: the ideal image scaled by the gain, with noise (if `rng`),
-    saturated and quantised as the pad's converter does; no contact reads (noisy) zero."""
-    raw = params.gain * ideal_image(shape, points, normal_forces, params)
+    """(rows, cols) uint16 readings of point contacts: the ideal image as `reading` turns it."""
+    return reading(ideal_image(shape, points, normal_forces, params), params, rng)
+
+
+def texel_centres(shape: PadShape) -> np.ndarray:
+    """(rows · cols, 2) texel centres in pad coordinates, m: (along the rows, across the columns),
+    row-major as the pad's image."""
+    rows, cols = np.meshgrid(np.arange(shape.rows), np.arange(shape.cols), indexing="ij")
+    return np.column_stack([rows.ravel() + 0.5, cols.ravel() + 0.5]) * shape.pitch
+
+
+@functools.lru_cache(maxsize=8)
+def texel_response(shape: PadShape, params: TactileParams) -> np.ndarray:
+    """(rows · cols, rows · cols) the ideal image (flattened) of a unit force at each texel's
+    centre: the linear map from texel forces to the ideal image, computed once per pad shape."""
+    return np.stack([ideal_image(shape, centre[None], [1.0], params).ravel() for centre in texel_centres(shape)],
+                    axis=1)
+
+
+def reading(ideal: np.ndarray, params: TactileParams, rng: np.random.Generator | None = None) -> np.ndarray:
+    """An ideal image scaled by the gain, with noise (if `rng`), saturated and quantised as the
+    pad's converter does (uint16); no contact reads (noisy) zero."""
+    raw = params.gain * ideal
     if rng is not None and params.noise > 0:
         raw = raw + rng.normal(0.0, params.noise, size=raw.shape)
     return np.clip(np.rint(raw), 0, params.saturation).astype(np.uint16)
+
+
+def touched(image: np.ndarray, params: TactileParams) -> bool:
+    """Whether a pad's reading shows a press: a texel above 4 σ of the noise (about one pad in 400
+    reads that from noise alone)."""
+    return bool(image.max() > 4.0 * params.noise)
+
+
+def contact_summary(images: list[np.ndarray], params: TactileParams) -> tuple[float, float]:
+    """How much of the pads a press reaches, over the pads `touched`: the mean number of texels
+    above 3 σ of the noise, and the fraction of those texels at saturation (NaN, NaN: none touched)."""
+    shown = [image for image in images if touched(image, params)]
+    if not shown:
+        return float("nan"), float("nan")
+    pressed = [image > 3.0 * params.noise for image in shown]
+    saturated = sum(int((image[mask] >= params.saturation).sum()) for image, mask in zip(shown, pressed))
+    counts = [int(mask.sum()) for mask in pressed]
+    return float(np.mean(counts)), saturated / sum(counts)

@@ -4,7 +4,8 @@ It stands in for the robot of the TRO and ICRA papers. The wrist is free-floatin
 constraint holds the palm at a commanded pose, so the hand can be placed, lifted, carried and
 turned. The fingers close as the SDH's do: every finger joint at a constant velocity under a
 torque limit, until the hand is static (no tactile change) or fully closed. The tactile pads read
-pybullet's contact points on the segments' inner faces through the sensor model of `tactile`.
+the normal force pybullet reports on the segments' inner faces, shared among the texels by the
+compliant layer of `pad_layer`, through the sensor model of `tactile`.
 """
 
 from __future__ import annotations
@@ -19,10 +20,13 @@ from stages.common import se3
 from stages.common.bodies import object_shapes
 from stages.common.bullet import pybullet
 from stages.grasp import hand
-from stages.grasp.tactile import TactileParams, pad_image
+from stages.grasp.pad_layer import face_grid, layer_forces
+from stages.grasp.tactile import TactileParams, ideal_image, reading, texel_response, touched
 from stages.push.objects import ObjectModel
 
 PHYSICS_HZ = 240
+OBJECT_GROUP = 64  # the object's collision filter group, a bit no other body has: the pads' rays see only it
+RAY_START = 0.003  # m behind a pad's face, so that a ray starts outside an object pressed slightly into it
 
 
 @dataclass(frozen=True)
@@ -83,8 +87,10 @@ class GraspWorld:
                                                baseInertialFramePosition=list(params.object_com_offset), **self._p)
         pybullet.changeDynamics(self.object, -1, lateralFriction=params.object_friction, spinningFriction=0.002,
                                 frictionAnchor=1, **self._p)
+        pybullet.setCollisionFilterGroupMask(self.object, -1, OBJECT_GROUP, -1, **self._p)
         inertial = pybullet.getDynamicsInfo(self.object, -1, **self._p)
         self._T_object_inertial = se3.from_pos_quat(np.array(inertial[3]), np.array(inertial[4]))
+        self._T_inertial_object = se3.inverse(self._T_object_inertial)
         self.hand = pybullet.loadURDF(str(hand.URDF_PATH), basePosition=[0, 0, 1], **self._p)
         self._joints = {pybullet.getJointInfo(self.hand, j, **self._p)[1].decode(): j
                         for j in range(pybullet.getNumJoints(self.hand, **self._p))}
@@ -123,7 +129,7 @@ class GraspWorld:
     def object_pose(self) -> np.ndarray:
         """The object frame's pose in the world, 4x4."""
         position, quat = pybullet.getBasePositionAndOrientation(self.object, **self._p)
-        return se3.from_pos_quat(np.array(position), np.array(quat)) @ se3.inverse(self._T_object_inertial)
+        return se3.from_pos_quat(np.array(position), np.array(quat)) @ self._T_inertial_object
 
     def centre_of_mass(self) -> np.ndarray:
         """(3,) the object's true centre of mass in the world, m."""
@@ -192,7 +198,7 @@ class GraspWorld:
             self.step(period)
             sample = Sample((tick + 1) * period, self.tactile(rng), self.joint_angles(), self.hand_pose(),
                             self.object_pose())
-            touching = any(image.max() > 4 * self.tactile_params.noise for image in sample.tactile.values())
+            touching = any(touched(image, self.tactile_params) for image in sample.tactile.values())
             if samples or touching:
                 if samples and self._unchanged(samples[-1], sample):
                     still += period
@@ -222,16 +228,50 @@ class GraspWorld:
         return np.array([pybullet.getJointState(self.hand, self._joints[name], **self._p)[0] for name in names])
 
     def tactile(self, rng: np.random.Generator | None = None) -> dict[str, np.ndarray]:
-        """Every pad's reading now, from the contact points on its segment's inner face."""
-        images = {}
+        """Every pad's reading now: the normal force on its segment's inner face, on the texels the
+        layer shares it among (`contact="area"`) or at pybullet's contact points (`"point"`)."""
+        params = self.tactile_params
+        frames, presses = {}, {}
         for pad in hand.PADS:
             link = self._links[pad.link]
             contacts = pybullet.getContactPoints(self.hand, self.object, link, -1, **self._p)
             state = pybullet.getLinkState(self.hand, link, computeForwardKinematics=True, **self._p)
-            T_world_link = se3.from_pos_quat(np.array(state[4]), np.array(state[5]))
-            points, forces = _pad_contacts(pad, T_world_link, contacts, self.tactile_params)
-            images[pad.name] = pad_image(pad.shape, points, forces, self.tactile_params, rng)
-        return images
+            frames[pad.name] = se3.from_pos_quat(np.array(state[4]), np.array(state[5]))
+            presses[pad.name] = _face_contacts(pad, frames[pad.name], contacts)
+        if params.contact == "point":
+            ideal = {pad.name: ideal_image(pad.shape, *_near_texels(pad, *presses[pad.name], params), params)
+                     for pad in hand.PADS}
+        else:
+            ideal = {pad.name: np.zeros((pad.shape.rows, pad.shape.cols)) for pad in hand.PADS}
+            pressed = [pad for pad in hand.PADS if presses[pad.name][1].sum() > 0.0]
+            for pad, gaps in zip(pressed, self._layer_gaps(pressed, frames)):
+                _, on_pad = face_grid(pad)
+                forces = layer_forces(gaps, float(presses[pad.name][1].sum()), params.layer_stiffness,
+                                      pad.shape.pitch**2)
+                ideal[pad.name] = (texel_response(pad.shape, params) @ forces[on_pad]).reshape(ideal[pad.name].shape)
+        return {pad.name: reading(ideal[pad.name], params, rng) for pad in hand.PADS}
+
+    def _layer_gaps(self, pads: list[hand.Pad], frames: dict[str, np.ndarray]) -> list[np.ndarray]:
+        """Per pad, the object's surface above each point of its segment's `face_grid` along the
+        pad's normal, m, from the deepest point (inf beyond the layer's thickness): one batch of
+        rays that see only the object."""
+        if not pads:
+            return []
+        face = hand.SEGMENT_THICKNESS / 2.0
+        reach = RAY_START + self.tactile_params.layer_thickness
+        starts, ends = [], []
+        for pad in pads:
+            points, _ = face_grid(pad)
+            local = np.column_stack([np.full(len(points), face - RAY_START),
+                                     points[:, 1] - pad.shape.size[1] / 2.0, points[:, 0] + pad.start])
+            starts.append(se3.transform_points(frames[pad.name], local))
+            local[:, 0] += reach
+            ends.append(se3.transform_points(frames[pad.name], local))
+        hits = pybullet.rayTestBatch(np.concatenate(starts).tolist(), np.concatenate(ends).tolist(),
+                                     collisionFilterMask=OBJECT_GROUP, **self._p)
+        height = np.array([h[2] * reach - RAY_START if h[0] == self.object else np.inf for h in hits])
+        gaps = np.split(height, np.cumsum([len(s) for s in starts])[:-1])
+        return [g - g.min() if np.isfinite(g).any() else g for g in gaps]
 
     def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """All hand–object contacts: points (K, 3), unit normals into the object (K, 3), and
@@ -244,10 +284,9 @@ class GraspWorld:
         return points, normals, np.array([c[9] for c in found])
 
 
-def _pad_contacts(pad: hand.Pad, T_world_link: np.ndarray, contacts,
-                  pad_params: TactileParams) -> tuple[np.ndarray, np.ndarray]:
-    """The contacts on `pad`'s inner face as pad coordinates (K, 2: along the rows, across the
-    columns, m) and their pressing forces (K,), N."""
+def _face_contacts(pad: hand.Pad, T_world_link: np.ndarray, contacts) -> tuple[np.ndarray, np.ndarray]:
+    """The contacts on `pad`'s segment's inner face as pad coordinates (K, 2: along the rows, across
+    the columns, m) and their pressing forces (K,), N."""
     if not contacts:
         return np.zeros((0, 2)), np.zeros(0)
     on_hand = np.array([c[5] for c in contacts])
@@ -255,11 +294,16 @@ def _pad_contacts(pad: hand.Pad, T_world_link: np.ndarray, contacts,
     outward = T_world_link[:3, 0]  # the segment's inner face looks along its +x
     towards_hand = np.array([c[7] for c in contacts])  # pybullet's normal: from the object to the hand
     pressing = np.array([c[9] for c in contacts]) * np.clip(-(towards_hand @ outward), 0.0, None)
-    length, width = pad.shape.size
-    along = local[:, 2] - pad.start
-    across = local[:, 1] + width / 2.0
     on_face = np.abs(local[:, 0] - hand.SEGMENT_THICKNESS / 2.0) < 0.003
-    # A press just beyond the texels still deforms the pad's rim (Eq. 12's footprint).
-    reach = 1e-3 * np.sqrt(max(pad_params.alpha / pad_params.beta - 1.0, 0.0))
-    inside = on_face & (along >= -reach) & (along <= length + reach) & (across >= -reach) & (across <= width + reach)
-    return np.column_stack([along, across])[inside], pressing[inside]
+    points = np.column_stack([local[:, 2] - pad.start, local[:, 1] + pad.shape.size[1] / 2.0])
+    return points[on_face], pressing[on_face]
+
+
+def _near_texels(pad: hand.Pad, points: np.ndarray, forces: np.ndarray,
+                 params: TactileParams) -> tuple[np.ndarray, np.ndarray]:
+    """The point contacts on the texels or near enough to deform the pad's rim (Eq. 12's footprint)."""
+    reach = 1e-3 * np.sqrt(max(params.alpha / params.beta - 1.0, 0.0))
+    length, width = pad.shape.size
+    inside = ((points[:, 0] >= -reach) & (points[:, 0] <= length + reach) & (points[:, 1] >= -reach)
+              & (points[:, 1] <= width + reach))
+    return points[inside], forces[inside]

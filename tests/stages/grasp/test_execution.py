@@ -1,4 +1,6 @@
+import json
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
@@ -51,7 +53,7 @@ def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_pat
     path = tmp_path / "episodes" / "grasps-cylinder-planner-00.mcap"
     path.parent.mkdir()
     with RecordingWriter(path) as rec:
-        rec.metadata("grasps", {"object": "cylinder", "strategy": "planner"})
+        rec.metadata("grasps", {"object": "cylinder", "strategy": "planner", "tactile": json.dumps(asdict(world.tactile_params))})
         rec.metadata("attempts", {"attempts": "1", "misses": "0"})
         record_grasp(rec, 0, "g", "cylinder", 1.0, episode)
     extract_grasps(tmp_path, {"episodes": [path]}, rerun_grasps=0)

@@ -68,7 +68,19 @@ def test_extraction_writes_the_tables_counts_figure_and_rerun(recording, tmp_pat
                                                                                               2, 1, 1)
     assert row[["none", "reached", "lifted", "transported", "rotated", "pushed"]].sum() == 2
     assert (tmp_path / "rerun" / "grasps.rrd").stat().st_size > 0
-    assert (tmp_path / "figures" / "grasp_levels.png").is_file()
+    assert (tmp_path / "figures" / "grasp_levels.png").is_file() and (tmp_path / "figures" / "pads.png").is_file()
+
+
+def test_the_grasps_table_says_how_much_of_the_pads_a_press_reached_and_the_analytic_label(recording):
+    _, grasps, extras = read_grasp_recording(recording)
+    for _, grasp in grasps.iterrows():
+        last = [stack[-1] for stack in extras[grasp["grasp"]]["pads"].values()]
+        touched = [image for image in last if image.max() > 20]  # 4 σ of the default noise
+        assert grasp["pressed_texels"] == np.mean([(image > 15).sum() for image in touched])
+        assert grasp["pressed_texels"] >= 10  # a cylinder side grasp: a stripe on every pad touched
+        assert 0.0 <= grasp["saturated_fraction"] <= 0.05
+        analytic = grasp["epsilon_force"] > 0.1 and grasp["epsilon_torque"] > 0 and grasp["epsilon_cmc"] <= 0.03
+        assert grasp["stable_analytic"] == analytic
 
 
 def test_a_recording_with_only_tactile_frames_is_refused_naming_a_missing_channel(recording, tmp_path):
@@ -101,6 +113,8 @@ def test_a_shard_that_records_nothing_still_has_the_channels_and_extracts(record
 def test_malformed_messages_are_one_line_errors_naming_the_topic(recording, tmp_path):
     broken = tmp_path / "grasps-broken.mcap"
     with RecordingReader(recording) as reader, RecordingWriter(broken) as rec:
+        for name, values in reader.metadata().items():
+            rec.metadata(name, values)
         for topic in sorted(GRASP_TOPICS):
             for log_time, sequence, message in reader.messages(topic):
                 if topic == "/grasp/joints":
