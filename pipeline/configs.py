@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pipeline.home import PROJECT_ROOT
 from schemas.errors import InputError
@@ -541,6 +541,9 @@ class GraspExpConfig(GraspSimConfig):
     features: tuple[str, ...] = ()
     hmm_states: Count = 0  # with hmm_mix, the HMM pairs' structure; 0: chosen by the lowest equal error rate
     hmm_mix: Count = 0
+    # where the structure is chosen: in each training fold (`nested`, no test grasp helps), or once
+    # over all the grasps (`all`, the papers' protocol, so the test folds help choose)
+    hmm_selection: Literal["nested", "all"] = "nested"
     hmm_select_per_class: Count = 100  # grasps of each class the structure is chosen on
     sizes: tuple[Count, ...] = (50, 100, 150, 200)  # grasps per node in the samples experiment
 

@@ -1,5 +1,5 @@
 """Report sections of the grasp experiments: our rates beside the papers' tables, in the papers'
-layout, and whether each direction the papers found holds in ours.
+layout, and whether each direction the papers found holds in ours (a paired test, at 5 %).
 
 The papers' numbers are in `datasets/reference/grasp_paper_tables.csv`, as printed: one row per
 number, with the node it names and our counterpart (`ours`, empty when we have none: the paper's
@@ -16,9 +16,12 @@ import numpy as np
 import pandas as pd
 
 from pipeline.home import PROJECT_ROOT
+from stages.common.intervals import paired_difference
+from stages.grasp.splits import hierarchy_level
 
 PAPER_TABLES = PROJECT_ROOT / "datasets" / "reference" / "grasp_paper_tables.csv"
 KEYS = ("experiment", "trained_on", "classifier", "features", "samples")
+SIGNIFICANCE = 0.05  # a direction holds only when the paired test rejects a tie at this level
 
 
 def paper_tables() -> pd.DataFrame:
@@ -85,53 +88,58 @@ def _cell(ours: float | None, paper: float | None) -> str:
     return f"{left} ({right})"
 
 
-def directions(summary: pd.DataFrame) -> str:
-    """Each of the papers' directions that this run can test, and whether ours keeps it."""
+def directions(summary: pd.DataFrame, results: pd.DataFrame) -> str:
+    """Each of the papers' directions that this run can test, judged by a paired test: *holds* when
+    ours is better at the 5 % level (Wilcoxon signed-rank over the units named), *reversed* when it
+    is worse at that level, *within noise* otherwise."""
     lines = []
-    means = summary[summary["node"] == "mean"]
-
-    def rate(frame: pd.DataFrame, **where) -> float | None:
-        match = frame[np.logical_and.reduce([frame[k] == v for k, v in where.items()])] if where else frame
-        return float(match["rate"].iloc[0]) if len(match) else None
-
+    per_node = summary[~summary["node"].isin(["mean", "all", "root"]) & ~summary["node"].str.endswith("_mean")]
     for classifier, features in sorted(set(zip(summary["classifier"], summary["features"]))):
         pair = f"{classifier} {features}"
-        known = rate(means, experiment="known", classifier=classifier, features=features)
-        unknown = rate(means, experiment="unknown", classifier=classifier, features=features)
-        if known is not None and unknown is not None:
-            lines.append(_verdict(f"known > unknown ({pair})", known - unknown, known, unknown))
-        levels = [rate(summary, experiment="hierarchy", node=node, classifier=classifier, features=features)
-                  for node in ("root", "level2_mean", "level3_mean")]
-        if None not in levels:
-            lines.append(_verdict(f"more information in the hierarchy is not worse ({pair}: level 1 ≤ 2 ≤ 3)",
-                                  min(levels[1] - levels[0], levels[2] - levels[1]), *levels))
-        curve = means[(means["experiment"] == "samples") & (means["classifier"] == classifier)
-                      & (means["features"] == features)].sort_values("samples")
-        if len(curve) > 1:
-            lines.append(_verdict(f"more samples not worse ({pair}: {curve['samples'].iloc[0]} → "
-                                  f"{curve['samples'].iloc[-1]} grasps)", curve["rate"].iloc[-1] - curve["rate"].iloc[0],
-                                  curve["rate"].iloc[0], curve["rate"].iloc[-1]))
-        tests = summary[(summary["experiment"] == "primitive") & (summary["classifier"] == classifier)
-                        & (summary["features"] == features) & (summary["node"] != "mean")]
+        nodes = per_node[(per_node["classifier"] == classifier) & (per_node["features"] == features)]
+        folds = results[(results["classifier"] == classifier) & (results["features"] == features)]
+        known = nodes[nodes["experiment"] == "known"].set_index("node")["rate"]
+        unknown = nodes[nodes["experiment"] == "unknown"].set_index("node")["rate"]
+        both = known.index.intersection(unknown.index)
+        if len(both):
+            lines.append(_verdict(f"known > unknown ({pair}; over objects)", known[both], unknown[both]))
+        hierarchy = folds[folds["experiment"] == "hierarchy"]
+        if len(hierarchy):
+            level = hierarchy.assign(level=[hierarchy_level(n) for n in hierarchy["node"]]).pivot_table(
+                index="fold", columns="level", values="rate", aggfunc="mean").dropna()
+            for lower, upper in ((1, 2), (2, 3)):
+                if {lower, upper} <= set(level.columns):
+                    lines.append(_verdict(f"more information in the hierarchy helps ({pair}: level {upper} > "
+                                          f"{lower}; over folds)", level[upper], level[lower]))
+        sized = folds[folds["experiment"] == "samples"]
+        if sized["samples"].nunique() > 1:
+            small, large = sized["samples"].min(), sized["samples"].max()
+            paired = sized.pivot_table(index=["node", "fold"], columns="samples", values="rate").dropna()
+            lines.append(_verdict(f"more samples help ({pair}: {large} > {small} grasps; over nodes and folds)",
+                                  paired[large], paired[small]))
+        tests = nodes[nodes["experiment"] == "primitive"]
         own = tests[tests["trained_on"] == "own"].set_index("node")["rate"]
         transfers = tests[(tests["trained_on"] != "own") & tests["node"].isin(own.index)]
         if len(transfers):
-            better = int(np.sum(own[transfers["node"]].to_numpy() > transfers["rate"].to_numpy()))
-            lines.append(_verdict(f"a natural object's own data beat a primitive's ({pair}: in {better} of "
-                                  f"{len(transfers)} transfers; mean own vs transferred)", better / len(transfers) - 0.5,
-                                  float(own[transfers["node"]].mean()), float(transfers["rate"].mean())))
-    klr = summary[(summary["classifier"] == "klr") & (summary["trained_on"] == "own")
-                  & (summary["experiment"] == "known")]
+            lines.append(_verdict(f"a natural object's own data beat a primitive's ({pair}; over transfers)",
+                                  own[transfers["node"]].to_numpy(), transfers["rate"].to_numpy()))
+    klr = results[(results["classifier"] == "klr") & (results["trained_on"] == "own")
+                  & (results["experiment"] == "known")]
     for node in sorted(set(klr["node"])):
-        here = klr[klr["node"] == node].set_index("features")["rate"]
-        if {"tactile+pose", "tactile", "pose"} <= set(here.index):
-            lines.append(_verdict(f"pose + tactile ≥ each alone (klr, {node})",
-                                  here["tactile+pose"] - max(here["tactile"], here["pose"]),
-                                  here["tactile+pose"], here["tactile"], here["pose"]))
+        here = klr[klr["node"] == node].pivot_table(index="fold", columns="features", values="rate").dropna()
+        for alone in ("tactile", "pose"):
+            if {"tactile+pose", alone} <= set(here.columns):
+                lines.append(_verdict(f"pose + tactile > {alone} alone (klr, {node}; over folds)",
+                                      here["tactile+pose"], here[alone]))
     return "\n".join(lines) or "*(no comparison of the papers applies to this run)*"
 
 
-def _verdict(claim: str, margin: float, *rates: float) -> str:
-    """`margin` > 0: the direction holds; 0: even (a 'not worse' holds, a 'better' does not)."""
-    verdict = "holds" if margin > 1e-12 else "even" if margin > -1e-12 else "reversed"
-    return f"- {claim}: **{verdict}** ({' vs '.join(f'{100 * r:.1f} %' for r in rates)})"
+def _verdict(claim: str, ours, other) -> str:
+    """One claim's line: both means, the paired difference with its 95 % interval and p-value."""
+    test = paired_difference(np.asarray(ours, dtype=float), np.asarray(other, dtype=float))
+    significant = test["p_value"] < SIGNIFICANCE
+    verdict = "holds" if significant and test["difference"] > 0 else \
+        "reversed" if significant and test["difference"] < 0 else "within noise"
+    return (f"- {claim}: **{verdict}** ({100 * np.mean(ours):.1f} % vs {100 * np.mean(other):.1f} %, difference "
+            f"{100 * test['difference']:+.1f} [{100 * test['low']:+.1f}, {100 * test['high']:+.1f}] points, "
+            f"p {test['p_value']:.3g}, n = {len(np.asarray(ours))})")

@@ -123,8 +123,12 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
         from pipeline import grasp_report
 
         summary = read_table(path, "grasp_summary")
-        return grasp_report.paper_comparison(summary, argument or "") if name == "grasp_paper" else \
-            grasp_report.directions(summary)
+        if name == "grasp_paper":
+            return grasp_report.paper_comparison(summary, argument or "")
+        results = run_dir / "tables" / "grasp_results.parquet"
+        if not results.is_file():
+            return "*(no grasp_results table)*"
+        return grasp_report.directions(summary, read_table(results, "grasp_results"))
     if name == "behaviour":
         path = run_dir / "tables" / "trials.parquet"
         return behaviour_counts(read_table(path, "trials")) if path.is_file() else "*(no trials table)*"

@@ -413,6 +413,8 @@ GRASP_RESULTS = table(
         field("n_test", pa.int32(), "1", "test grasps"),
         field("train_seconds", pa.float64(), "s", "time to fit the classifier"),
         field("classify_ms", pa.float64(), "ms", "time to judge one grasp"),
+        field("hmm_states", pa.int32(), "1", "the HMM pair's states (0: not an HMM)"),
+        field("hmm_mix", pa.int32(), "1", "the HMM pair's mixture components per state (0: not an HMM)"),
     ],
 )
 

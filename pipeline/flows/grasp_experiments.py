@@ -11,10 +11,9 @@ from pipeline.configs import GraspExpConfig
 from pipeline.flows.grasping import grasp_sim
 from pipeline.run import RunContext
 from stages.grasp.evaluate import FEATURE_SETS
-from stages.grasp.experiments import evaluate_grasps, select_hmm, summarise_grasps
+from stages.grasp.experiments import HMM_CLASSIFIERS, evaluate_grasps, select_hmm, summarise_grasps
 from stages.grasp.label_ceiling import label_ceiling_stage
 
-HMM_TOPOLOGIES = {"hmm_lr": "left_to_right", "hmm_ergodic": "ergodic"}
 TITLES = {"grasp-exp-objects": "Stability classification on known and unknown objects",
           "grasp-exp-samples": "Stability classification against the number of grasps",
           "grasp-exp-primitives": "Classifiers of a primitive judging natural objects",
@@ -23,9 +22,10 @@ TITLES = {"grasp-exp-objects": "Stability classification on known and unknown ob
 
 
 def grasp_experiment(ctx: RunContext, config: GraspExpConfig) -> None:
-    """grasps (simulated, or `--from` recordings) → extract → select-hmm[CLASSIFIER/FEATURES] (unless
-    the config fixes the HMM structure) → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES] for each of
-    the config's experiments, fanned out → grasp-summary → report."""
+    """grasps (simulated, or `--from` recordings) → extract → select-hmm[CLASSIFIER/FEATURES] (with
+    `hmm_selection=all`) → evaluate-grasps[EXPERIMENT/CLASSIFIER/FEATURES] for each of the config's
+    experiments, fanned out (with `hmm_selection=nested`, each training fold chooses its HMM
+    structure) → grasp-summary → report."""
     classify_grasps(ctx, grasp_sim(ctx, config), config, TITLES.get(ctx.flow, "Grasp stability"))
 
 
@@ -38,6 +38,7 @@ def classify_grasps(ctx: RunContext, tables: dict, config: GraspExpConfig, title
              for features in config.features or FEATURE_SETS[classifier] if features in FEATURE_SETS[classifier]]
     objects = list(config.objects)  # of a `--from` run's grasps, those the config names
     structures = hmm_structures(ctx, config, inputs, tests, objects)
+    nested = config.hmm_selection == "nested" and not config.hmm_states
     ceiling = ctx.submit("label-ceiling", label_ceiling_stage,
                          {"objects": objects, "folds": config.folds, "seed": config.seed,
                           "shake": asdict(config.shake)}, inputs)
@@ -49,7 +50,8 @@ def classify_grasps(ctx: RunContext, tables: dict, config: GraspExpConfig, title
                 {"experiment": experiment, "classifier": classifier, "features": features, "folds": config.folds,
                  "seed": config.seed, "objects": objects,
                  "sizes": list(config.sizes) if experiment == "samples" else [],
-                 "settings": structures.get((classifier, features), {})}, inputs))
+                 "settings": structures.get((classifier, features), {}),
+                 "select_per_class": config.hmm_select_per_class if nested else 0}, inputs))
     parts = [path for output in ctx.wait(handles, label="evaluate-grasps") for path in output.values()]
     ctx.wait([ceiling])
     ctx.run("grasp-summary", summarise_grasps, {"title": title},
@@ -59,12 +61,15 @@ def classify_grasps(ctx: RunContext, tables: dict, config: GraspExpConfig, title
 
 def hmm_structures(ctx: RunContext, config: GraspExpConfig, inputs: dict, tests: list, objects: list[str]) -> dict:
     """(classifier, features) → the HMM pair's states and mixtures: the config's, or, when it sets
-    none (0), one `select-hmm` stage per HMM classifier and feature set."""
-    hmms = [(classifier, features) for classifier, features in tests if classifier in HMM_TOPOLOGIES]
+    none (0) and `hmm_selection=all`, one `select-hmm` stage per HMM classifier and feature set over
+    all the grasps; nothing with nested selection (each fold chooses)."""
+    hmms = [(classifier, features) for classifier, features in tests if classifier in HMM_CLASSIFIERS]
     if config.hmm_states and config.hmm_mix:
         return {test: {"n_states": config.hmm_states, "n_mix": config.hmm_mix} for test in hmms}
+    if config.hmm_selection == "nested":
+        return {}
     handles = [ctx.submit(f"select-hmm[{classifier}/{features}]", select_hmm,
-                          {"topology": HMM_TOPOLOGIES[classifier], "features": features, "seed": config.seed,
+                          {"topology": HMM_CLASSIFIERS[classifier], "features": features, "seed": config.seed,
                            "objects": objects, "per_class": config.hmm_select_per_class}, inputs)
                for classifier, features in hmms]
     chosen = {}

@@ -18,25 +18,43 @@ from stages.grasp.hmm import select_structure
 from stages.grasp.result_figures import plot_results
 from stages.grasp.splits import EXPERIMENTS, hierarchy_level, splits
 
-__all__ = ["EXPERIMENTS", "evaluate_grasps", "load_grasps", "select_hmm", "summarise", "summarise_grasps"]
+__all__ = ["EXPERIMENTS", "HMM_CLASSIFIERS", "choose_structure", "evaluate_grasps", "load_grasps", "select_hmm",
+           "summarise", "summarise_grasps"]
+
+HMM_CLASSIFIERS = {"hmm_lr": "left_to_right", "hmm_ergodic": "ergodic"}
+"""The HMM classifiers and their topologies."""
 
 
 def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier: str, features: str, folds: int,
-                    seed: int, objects: list[str], sizes: list[int] | None = None, settings: dict | None = None) -> dict:
+                    seed: int, objects: list[str], sizes: list[int] | None = None, settings: dict | None = None,
+                    select_per_class: int = 0) -> dict:
     """Every test of `experiment` for one classifier and feature set on the grasps of `objects`, into
-    `parts/grasp_results-EXPERIMENT-CLASSIFIER-FEATURES.parquet` and, grasp by grasp, `parts/grasp_scores-….parquet`."""
+    `parts/grasp_results-EXPERIMENT-CLASSIFIER-FEATURES.parquet` and, grasp by grasp, `parts/grasp_scores-….parquet`.
+
+    `select_per_class` > 0 (HMM classifiers): each test's training set chooses the HMM pair's
+    structure from at most that many of its grasps of each class (nested selection: no test grasp
+    helps choose), unless `settings` fixes it.
+    """
     data = load_grasps(inputs, objects)
+    settings = dict(settings or {})
+    nested = classifier in HMM_CLASSIFIERS and select_per_class > 0 and "n_states" not in settings
     rows, scores = [], []
     for test in splits(data, experiment, folds, seed, tuple(sizes or ())):
         if len(set(data.labels[test.train])) < 2:
             raise InputError(f"the {experiment} test of '{test.node}' would train on '{test.trained_on}', whose grasps "
                              "are all of one class", source="config", field="objects")
-        result = fit_and_score(classifier, features, data.subset(test.train), data.subset(test.test), settings)
+        train = data.subset(test.train)
+        chosen = dict(settings)
+        if nested:
+            chosen["n_states"], chosen["n_mix"], _ = choose_structure(train, HMM_CLASSIFIERS[classifier], features,
+                                                                      seed, select_per_class)
+        result = fit_and_score(classifier, features, train, data.subset(test.test), chosen)
         keys = {"experiment": experiment, "node": test.node, "trained_on": test.trained_on, "samples": test.samples,
                 "classifier": classifier, "features": features, "fold": test.fold}
         scores.append(pd.DataFrame({**keys, "grasp": data.grasps["grasp"][test.test].to_numpy(),
                                     "stable": data.labels[test.test].astype(bool), "log_odds": result.pop("log_odds")}))
-        rows.append({**keys, **result})
+        rows.append({**keys, **result, "hmm_states": int(chosen.get("n_states", 0)),
+                     "hmm_mix": int(chosen.get("n_mix", 0))})
     name = f"{experiment}-{classifier}-{features.replace('+', '_')}.parquet"
     write_table(pd.DataFrame(rows), out_dir / "parts" / f"grasp_results-{name}", "grasp_results")
     write_table(pd.concat(scores, ignore_index=True), out_dir / "parts" / f"grasp_scores-{name}", "grasp_scores")
@@ -45,25 +63,30 @@ def evaluate_grasps(out_dir: Path, inputs: dict, *, experiment: str, classifier:
 
 def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, seed: int, objects: list[str],
                per_class: int = 100) -> dict:
-    """The HMM pair's states and mixtures for one topology and feature set, by the lowest equal
-    error rate on a held-out fifth (the papers chose one setting per data set), into
-    `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate. The twenty pairs are
-    judged on at most `per_class` grasps of each class, drawn at random: on the full data the
-    choice would take most of an experiment's time."""
+    """The HMM pair's states and mixtures for one topology and feature set over all the grasps of
+    `objects` (the papers' protocol: one setting per data set, so the test folds help choose),
+    into `parts/hmm_structure-TOPOLOGY-FEATURES.json` with every pair's rate."""
     data = load_grasps(inputs, objects)
+    states, mixtures, rows = choose_structure(data, topology, features, seed, per_class)
+    path = out_dir / "parts" / f"hmm_structure-{topology}-{features.replace('+', '_')}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with AtomicFile(path) as out:
+        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "grasps": min(len(data.labels), 2 * per_class),
+                                   "tried": rows}, indent=1).encode())
+    return {"states": states, "mixtures": mixtures}
+
+
+def choose_structure(data: GraspData, topology: str, features: str, seed: int,
+                     per_class: int) -> tuple[int, int, list[dict]]:
+    """States and mixtures by the lowest equal error rate on a held-out fifth (`select_structure`),
+    judged on at most `per_class` of `data`'s grasps of each class, drawn at random: on all of
+    them the choice would take longer than the experiment."""
     rng = np.random.default_rng(seed)
     drawn = np.sort(np.concatenate([rng.permutation(np.flatnonzero(data.labels == label))[:per_class]
                                     for label in (0, 1)]))
     chosen = data.subset(np.isin(np.arange(len(data.labels)), drawn))
-    states, mixtures, rows = select_structure(chosen.series(features), chosen.labels, topology=topology,
-                                              n_moments=moments_apart(features),
-                                              random_state=seed)
-    path = out_dir / "parts" / f"hmm_structure-{topology}-{features.replace('+', '_')}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with AtomicFile(path) as out:
-        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "grasps": len(drawn), "tried": rows},
-                                  indent=1).encode())
-    return {"states": states, "mixtures": mixtures, "grasps": len(drawn)}
+    return select_structure(chosen.series(features), chosen.labels, topology=topology,
+                            n_moments=moments_apart(features), random_state=seed)
 
 
 def load_grasps(inputs: dict, objects: list[str] | None = None) -> GraspData:

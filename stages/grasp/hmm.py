@@ -30,6 +30,7 @@ from sklearn.cluster import KMeans
 from sklearn.decomposition import PCA
 from sklearn.mixture import GaussianMixture
 from sklearn.preprocessing import StandardScaler
+from threadpoolctl import threadpool_limits
 
 TOPOLOGIES = ("left_to_right", "ergodic")
 EMPTY_COMPONENT_PRIORS = {"weights_prior": 1.001, "means_weight": 1e-3, "covars_prior": 0.0, "covars_weight": 1e-3}
@@ -82,7 +83,10 @@ class HMMPairClassifier(ClassifierMixin, BaseEstimator):
                              f"{self.n_mix} mixtures")
         self._fit_reduction(np.concatenate(sequences))
         reduced = [self._reduce(s) for s in sequences]
-        self.models_ = [self._fit_model([s for s, label in zip(reduced, y) if label == c]) for c in self.classes_]
+        # Per-state k-means and EM are small problems whose OpenMP threads mostly wait on each
+        # other, and on the other workers' stages: one thread each fits several times faster.
+        with threadpool_limits(limits=1):
+            self.models_ = [self._fit_model([s for s, label in zip(reduced, y) if label == c]) for c in self.classes_]
         counts = np.array([np.sum(y == c) for c in self.classes_], dtype=float)
         self.log_prior_ratio_ = float(np.log(counts[1] / counts[0]))
         return self

@@ -101,7 +101,28 @@ def test_the_summary_averages_what_the_papers_average():
     assert summary.loc[("hierarchy", "level3_mean", "own"), "rate"] == pytest.approx(0.7)
     assert ("hierarchy", "mean", "own") not in summary.index
     assert summary.loc[("primitive", "mean", "box"), "rate"] == pytest.approx(0.7)
-    assert "holds" in directions(summary.reset_index()) or "reversed" in directions(summary.reset_index())
+    assert "known > unknown" not in directions(summary.reset_index(), results)  # no unknown test in this run
+
+
+def test_a_direction_holds_only_when_a_paired_test_says_so():
+    rng = np.random.default_rng(0)
+    rows = []
+    for k, node in enumerate("abcdefgh"):
+        for fold in range(4):
+            for experiment, gap in (("known", 0.0), ("unknown", -0.15)):  # every object loses on transfer
+                rows.append({"experiment": experiment, "node": node, "trained_on": "own" if experiment == "known"
+                             else "others", "samples": 8, "classifier": "svm", "features": "tactile", "fold": fold,
+                             "rate": 0.8 + gap + rng.normal(0.0, 0.02)})
+            for features, gap in (("tactile+pose", 0.0), ("tactile", 0.05 * (-1) ** fold), ("pose", -0.3)):
+                rows.append({"experiment": "known", "node": "detergent", "trained_on": "own", "samples": 8,
+                             "classifier": "klr", "features": features, "fold": 4 * k + fold, "rate": 0.8 + gap})
+    results = pd.DataFrame(rows)
+    text = directions(summarise(results), results)
+    assert "known > unknown (svm tactile; over objects): **holds**" in text
+    assert "pose + tactile > pose alone (klr, detergent; over folds): **holds**" in text
+    assert "pose + tactile > tactile alone (klr, detergent; over folds): **within noise**" in text
+    flipped = results.assign(rate=np.where(results["experiment"] == "unknown", results["rate"] + 0.3, results["rate"]))
+    assert "known > unknown (svm tactile; over objects): **reversed**" in directions(summarise(flipped), flipped)
 
 
 def test_the_paper_tables_are_complete_and_compared_cell_by_cell():
@@ -188,6 +209,34 @@ def test_the_hmm_structure_is_both_numbers_or_neither():
     with pytest.raises(InputError, match="hmm_mix"):
         configlib.resolve(GraspExpConfig, overrides=["hmm_states=3"]).validate()
 
+
+@pytest.mark.parametrize("experiment", ["known", "unknown", "all"])
+def test_nested_hmm_selection_never_sees_the_test_fold(tmp_path, monkeypatch, experiment):
+    from stages.grasp import experiments
+
+    data = data_of(["cone", "bottle", "box"], per_object=8)
+    monkeypatch.setattr(experiments, "load_grasps", lambda inputs, objects: data)
+    seen, fitted = [], []
+
+    def choose(train, topology, features, seed, per_class):
+        seen.append(set(train.grasps["grasp"]))
+        return 3, 2, []
+
+    def fit(classifier, features, train, test, settings):
+        fitted.append((set(train.grasps["grasp"]), set(test.grasps["grasp"]), settings))
+        return {"rate": 1.0, "n_train": len(train.labels), "n_test": len(test.labels), "train_seconds": 0.0,
+                "classify_ms": 0.0, "log_odds": np.zeros(len(test.labels))}
+
+    monkeypatch.setattr(experiments, "choose_structure", choose)
+    monkeypatch.setattr(experiments, "fit_and_score", fit)
+    experiments.evaluate_grasps(tmp_path, {}, experiment=experiment, classifier="hmm_lr", features="tactile", folds=2,
+                                seed=0, objects=["cone", "bottle", "box"], select_per_class=4)
+    assert len(seen) == len(fitted) > 1
+    for chosen_on, (train, test, settings) in zip(seen, fitted):
+        assert chosen_on == train and not chosen_on & test  # chosen on its own training set only
+        assert (settings["n_states"], settings["n_mix"]) == (3, 2)
+    table = pd.read_parquet(tmp_path / "parts" / f"grasp_results-{experiment}-hmm_lr-tactile.parquet")
+    assert set(table["hmm_states"]) == {3} and set(table["hmm_mix"]) == {2}
 
 
 

@@ -95,4 +95,6 @@ def test_the_grasp_tables_name_the_hands_pads_joints_moments_and_levels():
     sequences = table_schema("grasp_sequences").names
     assert [f"{pad.name}_{m}" for pad in PADS for m in MOMENTS] == sequences[3:3 + 36]
     assert [f"joint_{joint}" for joint in JOINTS] == sequences[3 + 36:]
-    assert list(LEVELS) == table_schema("grasp_counts").names[-len(LEVELS):]
+    counts = table_schema("grasp_counts").names
+    start = counts.index("unstable") + 1
+    assert list(LEVELS) == counts[start:start + len(LEVELS)]
