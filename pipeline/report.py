@@ -129,6 +129,8 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
         if not results.is_file():
             return "*(no grasp_results table)*"
         return grasp_report.directions(summary, read_table(results, "grasp_results"))
+    if name == "hmm_selection":
+        return hmm_selection_text(manifest["config"])
     if name == "behaviour":
         path = run_dir / "tables" / "trials.parquet"
         return behaviour_counts(read_table(path, "trials")) if path.is_file() else "*(no trials table)*"
@@ -141,6 +143,20 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
     if name == "config":
         return "```json\n" + json.dumps(manifest["config"], indent=2) + "\n```"
     raise InputError(f"unknown placeholder '{name}'", source=TEMPLATES / f"{manifest['flow']}.md", field=name)
+
+
+def hmm_selection_text(config: dict) -> str:
+    """How the run's HMM pairs got their states and mixtures, from its config."""
+    if config.get("hmm_states"):
+        return f"Each HMM pair has the states and mixtures the config fixes: {config['hmm_states']} × {config['hmm_mix']}."
+    per_class = config.get("hmm_select_per_class")
+    if config.get("hmm_selection") == "all":
+        return (f"Each HMM pair's states (2–6) and mixtures (2–5) are chosen once for the data set, by the lowest "
+                f"equal error rate on at most {per_class} of its grasps of each class (`hmm_selection=all`, the "
+                "papers' protocol): the choice has seen grasps later tested, so its rates lean optimistic.")
+    return (f"Each HMM pair's states (2–6) and mixtures (2–5) are chosen inside each training fold, by the lowest "
+            f"equal error rate on at most {per_class} of the fold's training grasps of each class "
+            "(`hmm_selection=nested`): no test grasp helps choose. `grasp_results` holds each fold's choice.")
 
 
 def markdown_table(frame: pd.DataFrame, digits: int = 4) -> str:
