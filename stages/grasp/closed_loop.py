@@ -1,7 +1,9 @@
 """Stage `closed-loop`: every policy's trials on one held-out object (ICRA paper; TRO Algorithm 2).
 
 A trial is one placement of the object, drawn from the execution uncertainty, on which a policy
-goes down the planner's ranked hypotheses (`stages.grasp.operation`). Policies meet the same
+goes down the planner's ranked hypotheses (`stages.grasp.operation`). A rejected grasp is never
+lifted: the hand opens where it is, and the object stays wherever the attempt left it; the robot
+looks again (with the perception error) and plans the next hypothesis for what it sees. Policies meet the same
 trials and, attempt by attempt, the same palm errors (common random numbers), so their rates
 differ by what they decide alone. Policies: `open_loop` lifts the first grasp that touches;
 `assess_hmm`, `assess_oneshot` and `assess_klr` lift what a calibrated classifier trusts.
@@ -26,6 +28,7 @@ from stages.grasp.objects import grasp_object, object_label
 from stages.grasp.operation import operate, rank_hypotheses
 from stages.grasp.planner import OFFSETS, object_boxes, plan_hypotheses
 from stages.grasp.simulate import attempt_seed, settings_from
+from stages.grasp.strategies import offset_pose
 from stages.grasp.world import GraspWorld
 
 POLICIES = {"open_loop": None, "assess_hmm": ("hmm_lr", "tactile+joints"),
@@ -52,8 +55,8 @@ def closed_loop_trials(out_dir: Path, inputs: dict, *, object: str, policies: li
     errors = Uncertainty(**uncertainty)
     model = grasp_object(object)
     T_nominal = resting_pose(model, "standing")
-    hypotheses = {h.name: h for h in plan_hypotheses(object_boxes(model, max_boxes, seed=seed), T_nominal, preshape,
-                                                     tuple(offsets or OFFSETS))}
+    boxes = object_boxes(model, max_boxes, seed=seed)
+    hypotheses = {h.name: h for h in plan_hypotheses(boxes, T_nominal, preshape, tuple(offsets or OFFSETS))}
     [planned] = inputs["planned"]
     ranked = [name for name in rank_hypotheses(read_table(planned, "planned_grasps")) if name in hypotheses]
     rows = []
@@ -62,18 +65,32 @@ def closed_loop_trials(out_dir: Path, inputs: dict, *, object: str, policies: li
             attempt_seed(seed, object, "trial", trial, 0)), errors)
         with GraspWorld(model, true_params, pads) as scene:
             for policy in policies:
-                attempts = 0  # so far in this trial: each draws its own palm error
+                attempts, touched, held = 0, False, False  # so far in this trial: each attempt draws its own errors
                 started = time.perf_counter()
 
                 def attempt(name: str):
-                    nonlocal attempts
+                    nonlocal attempts, touched, held
                     attempts += 1
                     rng = np.random.default_rng(attempt_seed(seed, object, "attempt", trial, attempts))
-                    return executed_grasp(scene, hypotheses[name], T_true, rng, errors, grasp_setup, shaking)
+                    if held:  # the last grasp was rejected: the hand opens where it is
+                        scene.release()
+                    if not touched:  # the object as placed, the plan for its nominal pose
+                        episode = executed_grasp(scene, hypotheses[name], T_true, rng, errors, grasp_setup, shaking,
+                                                 T_nominal)
+                    else:  # look again, and plan for what is seen
+                        T_seen = offset_pose(scene.object_pose(), rng, errors.position_sd, errors.yaw_sd_deg)
+                        replanned = {h.name: h for h in plan_hypotheses(boxes, T_seen, preshape,
+                                                                        tuple(offsets or OFFSETS))}
+                        episode = None if name not in replanned else executed_grasp(
+                            scene, replanned[name], None, rng, errors, grasp_setup, shaking, T_seen)
+                    held = episode is not None
+                    touched = touched or held
+                    return episode
 
                 judge = judges[policy]
                 log_odds = None if judge is None else (
-                    lambda episode: judge(held_grasp(episode.samples, T_nominal, episode.plan.angle_to_gravity())))
+                    lambda episode: judge(held_grasp(episode.samples, episode.T_world_perceived,
+                                                     episode.plan.angle_to_gravity())))
                 result = operate(ranked, attempt, log_odds, max_attempts)
                 seconds = time.perf_counter() - started
                 rows.append({"policy": policy, "object": object, "trial": trial, "attempts": result.attempts,

@@ -55,11 +55,14 @@ class GraspEpisode:
     samples: list[Sample]
     outcome: GraspOutcome
     qualities: dict[str, float]
+    T_world_perceived: np.ndarray  # the object's pose as the robot perceived it, the plan's
 
     @property
     def T_object_hand(self) -> np.ndarray:
-        """The gripper's pose in the object's frame at the static state."""
-        return se3.relative(self.T_world_object, self.T_world_hand)
+        """The gripper's pose at the static state in the frame of the object where the robot
+        perceives it: the pose percept the stability classifiers learn from and are asked about,
+        the same in simulation, calibration and operation (the robot never sees the true pose)."""
+        return se3.relative(self.T_world_perceived, self.T_world_hand)
 
 
 def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup: GraspSetup = GraspSetup(),
@@ -78,23 +81,30 @@ def run_grasp(world: GraspWorld, strategy: str, rng: np.random.Generator, setup:
         T_object = offset_pose(resting_pose(model, placement), rng, setup.position_sd, setup.yaw_sd_deg)
         plan, centre = explore_plan(strategy, seed, T_object, model.half_extents(), rng)
         standoff = float(rng.uniform(*setup.standoff))
+        T_perceived = T_object
     else:  # for the nominal pose, while the object stands off it
         placement = setup.placements[0] if len(setup.placements) == 1 else str(rng.choice(setup.placements))
-        T_nominal = resting_pose(model, placement)
-        plan, centre = plan_grasp(strategy, T_nominal, model.half_extents(), rng), T_nominal[:3, 3]
+        T_perceived = resting_pose(model, placement)
+        plan, centre = plan_grasp(strategy, T_perceived, model.half_extents(), rng), T_perceived[:3, 3]
         standoff = float(rng.uniform(*setup.standoff))
-        T_object = offset_pose(T_nominal, rng, setup.position_sd, setup.yaw_sd_deg)
-    return execute_plan(world, plan, centre, standoff, T_object, placement, rng, setup, shake)
+        T_object = offset_pose(T_perceived, rng, setup.position_sd, setup.yaw_sd_deg)
+    return execute_plan(world, plan, centre, standoff, T_object, placement, rng, setup, shake, T_perceived)
 
 
-def execute_plan(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standoff: float, T_world_object: np.ndarray,
+def execute_plan(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standoff: float,
+                 T_world_object: np.ndarray | None,
                  placement: str, rng: np.random.Generator | None, setup: GraspSetup = GraspSetup(),
-                 shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
+                 shake: ShakeParams = ShakeParams(), T_world_perceived: np.ndarray | None = None) -> GraspEpisode | None:
     """Carry out `plan` on the object placed at `T_world_object`: preshape, guarded approach towards
     `centre` backed off by `standoff`, close, test. None as for `run_grasp`; `rng` draws the pads'
-    noise (None: noiseless)."""
-    world.place_object(T_world_object)
-    world.step(setup.settle_seconds)
+    noise (None: noiseless). `T_world_object` None: the object stays where it is (a re-grasp);
+    `T_world_perceived`: where the robot perceived the object when it planned (None: exactly where
+    it is)."""
+    if T_world_perceived is None:
+        T_world_perceived = world.object_pose() if T_world_object is None else T_world_object
+    if T_world_object is not None:
+        world.place_object(T_world_object)
+        world.step(setup.settle_seconds)
     world.preshape(plan.rotation, plan.proximal, plan.distal)
     T_world_hand = guarded_approach(world, plan, centre, standoff)
     if T_world_hand is None:
@@ -107,8 +117,9 @@ def execute_plan(world: GraspWorld, plan: GraspPlan, centre: np.ndarray, standof
     points, normals, _ = world.contacts()
     qualities = grasp_qualities(points, normals, world.centre_of_mass(), world.params.finger_friction)
     T_object, T_hand = world.object_pose(), world.hand_pose()
+    world.remember_static()  # where a rejected grasp leaves the object
     outcome = physical_test(world, shake)
-    return GraspEpisode(plan, placement, standoff, T_object, T_hand, samples, outcome, qualities)
+    return GraspEpisode(plan, placement, standoff, T_object, T_hand, samples, outcome, qualities, T_world_perceived)
 
 
 def resting_pose(model: ObjectModel, placement: str) -> np.ndarray:

@@ -73,18 +73,21 @@ def draw_truth(T_world_object: np.ndarray, params: GraspWorldParams, rng: np.ran
     return offset_pose(T_world_object, rng, uncertainty.position_sd, uncertainty.yaw_sd_deg), true_params
 
 
-def executed_grasp(world: GraspWorld, hypothesis: Hypothesis, T_true: np.ndarray, rng: np.random.Generator,
+def executed_grasp(world: GraspWorld, hypothesis: Hypothesis, T_true: np.ndarray | None, rng: np.random.Generator,
                    uncertainty: Uncertainty = Uncertainty(), setup: GraspSetup = GraspSetup(),
-                   shake: ShakeParams = ShakeParams()) -> GraspEpisode | None:
+                   shake: ShakeParams = ShakeParams(), T_perceived: np.ndarray | None = None) -> GraspEpisode | None:
     """The hypothesis carried out in `world` (built with the true parameters, `draw_truth`) on the
     object at its true pose, the palm off its plan by one draw of the actuator error (None: the hand
-    never touched the object, or would have started inside something)."""
+    never touched the object, or would have started inside something). `T_true` None: a re-grasp,
+    the object where the attempts before left it. `T_perceived`: the pose the hypothesis was
+    planned for, where the robot believes the object is (None: the true one)."""
     turn = Rotation.from_rotvec(_perpendicular(hypothesis.plan.approach, rng)
                                 * math.radians(rng.normal(0.0, uncertainty.hand_angle_sd_deg)))
     plan = replace(hypothesis.plan, approach=turn.apply(hypothesis.plan.approach))
     centre = hypothesis.centre + rng.normal(0.0, uncertainty.hand_position_sd, size=3)
-    world.reset()
-    return execute_plan(world, plan, centre, hypothesis.offset, T_true, "standing", rng, setup, shake)
+    if T_true is not None:
+        world.reset()
+    return execute_plan(world, plan, centre, hypothesis.offset, T_true, "standing", rng, setup, shake, T_perceived)
 
 
 def _factor(rng: np.random.Generator, sd: float) -> float:

@@ -88,7 +88,8 @@ def simulate_planned(out_dir: Path, inputs: dict, *, object: str, repeats: int, 
                 rng = np.random.default_rng(attempt_seed(seed, object, f"planner{tag}", index, repeat))
                 T_true, true_params = draw_truth(T_nominal, params, rng, errors)
                 with GraspWorld(model, true_params, pads) as true_world:
-                    episode = executed_grasp(true_world, hypothesis, T_true, rng, errors, grasp_setup, shaking)
+                    episode = executed_grasp(true_world, hypothesis, T_true, rng, errors, grasp_setup, shaking,
+                                             T_nominal)
                 grasp_id = ""
                 if episode is not None:
                     grasp_id = f"{label}-planner-{index:03d}-{repeat:02d}"

@@ -101,6 +101,7 @@ class GraspWorld:
         self._wrist = pybullet.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
                                                 [0, 0, 1], **self._p)
         self._start = pybullet.saveState(**self._p)
+        self._static: int | None = None  # `remember_static`'s state
 
     def reset(self) -> None:
         """Back to the scene as built: hand open above the table, object as placed, nothing moving,
@@ -219,6 +220,35 @@ class GraspWorld:
     def _fully_closed(self) -> bool:
         upper = hand.JOINT_LIMITS["proximal"][1] - 0.02
         return all(self.joint_angles()[1:] >= upper)
+
+    def remember_static(self) -> None:
+        """Keep the scene as it is now, a grasp's static state, for `release`."""
+        if self._static is not None:
+            pybullet.removeState(self._static, **self._p)
+        self._static = pybullet.saveState(**self._p)
+
+    def release(self, retreat: float = 0.1, seconds: float = 0.5) -> None:
+        """A rejected grasp, never lifted: back to the static state `remember_static` kept, the
+        fingers open where the hand is, the hand draws back `retreat` m along its approach, and the
+        object comes to rest wherever that leaves it (moved, tipped or fallen)."""
+        if self._static is None:
+            raise RuntimeError("release needs a static state kept by remember_static")
+        pybullet.restoreState(self._static, **self._p)
+        start = self.hand_pose()
+        self.hold_hand(start)
+        for finger in hand.FINGERS:
+            for segment, angle in (("proximal", -0.5), ("distal", 0.0)):
+                pybullet.setJointMotorControl2(self.hand, self._joints[f"{finger}_{segment}"], pybullet.POSITION_CONTROL,
+                                               targetPosition=angle, maxVelocity=hand.MAX_SPEED,
+                                               force=self.params.max_torque, **self._p)
+        self.step(seconds)
+        ticks = max(1, int(seconds * 60))
+        for tick in range(1, ticks + 1):
+            back = start.copy()
+            back[:3, 3] -= start[:3, 2] * retreat * tick / ticks  # the approach runs along the palm's z
+            self.hold_hand(back)
+            self.step(1.0 / 60.0)
+        self.step(seconds)
 
     # --- sensing ---------------------------------------------------------------------------
 

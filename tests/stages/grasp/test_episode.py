@@ -40,7 +40,11 @@ def test_a_grasp_records_its_sequence_from_the_first_contact_and_its_labels():
     assert episode.outcome.level in ("none", "reached", "lifted", "transported", "rotated", "pushed")
     assert episode.qualities["epsilon_force"] >= 0.0
     assert abs(episode.plan.angle_to_gravity() - math.pi / 2) <= math.radians(20) + 1e-9
-    np.testing.assert_allclose(episode.T_object_hand, se3.relative(episode.T_world_object, episode.T_world_hand))
+    # the pose percept is relative to where the robot perceived the object (the plan's nominal pose),
+    # not to where it really stands
+    np.testing.assert_allclose(episode.T_world_perceived, resting_pose(CYLINDER, "standing"))
+    assert np.linalg.norm(episode.T_world_perceived[:3, 3] - episode.T_world_object[:3, 3]) > 1e-4
+    np.testing.assert_allclose(episode.T_object_hand, se3.relative(episode.T_world_perceived, episode.T_world_hand))
 
 
 def test_an_object_lies_on_its_side_with_its_lowest_point_on_the_table():

@@ -45,11 +45,15 @@ def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_executi
 
 
 def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_path):
+    """The percept the closed loop asks about is the one calibration learnt from: both relative to
+    where the robot perceived the object, not to its true pose."""
     cylinder = grasp_object("cylinder")
     T = resting_pose(cylinder, "standing")
     side = plan_hypotheses(object_boxes(cylinder), T)[0]
+    T_true = T.copy()
+    T_true[:2, 3] += (0.01, -0.008)
     with GraspWorld(cylinder) as world:
-        episode = analytic_grasp(world, side, T)
+        episode = executed_grasp(world, side, T_true, np.random.default_rng(3), T_perceived=T)
     path = tmp_path / "episodes" / "grasps-cylinder-planner-00.mcap"
     path.parent.mkdir()
     with RecordingWriter(path) as rec:
@@ -59,6 +63,32 @@ def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_pat
     extract_grasps(tmp_path, {"episodes": [path]}, rerun_grasps=0)
     recorded = grasp_data(pd.read_parquet(tmp_path / "tables" / "grasp_sequences.parquet"),
                           pd.read_parquet(tmp_path / "tables" / "grasps.parquet"))
-    held = held_grasp(episode.samples, episode.T_world_object, side.plan.angle_to_gravity())
+    held = held_grasp(episode.samples, episode.T_world_perceived, episode.plan.angle_to_gravity())
     assert np.allclose(held.sequences[0], recorded.sequences[0])
     assert np.allclose(held.touch_and_pose(), recorded.touch_and_pose(), atol=1e-9)
+
+
+def test_a_rejected_grasp_leaves_the_object_where_the_attempt_left_it():
+    cylinder = grasp_object("cylinder")
+    T = resting_pose(cylinder, "standing")
+    side = plan_hypotheses(object_boxes(cylinder), T)[0]
+    T_true = T.copy()
+    T_true[:2, 3] += (0.01, -0.008)
+    with GraspWorld(cylinder) as world:
+        first = executed_grasp(world, side, T_true, np.random.default_rng(3), T_perceived=T)
+        assert first is not None
+        world.release()  # the grasp was judged unstable: never lifted
+        left = world.object_pose()
+        assert not world.hand_touches("object")
+        assert np.linalg.norm(left[:3, 3] - first.T_world_object[:3, 3]) < 0.01  # as the closing left it
+        assert abs(left[2, 3] - T_true[2, 3]) < 0.005  # on the table, not where the physical test took it
+        moved = left.copy()
+        moved[:2, 3] += (0.03, 0.02)  # wherever the attempts have put it
+        world.place_object(moved)
+        world.step(0.2)
+        again = executed_grasp(world, plan_hypotheses(object_boxes(cylinder), moved)[0], None,
+                               np.random.default_rng(6), T_perceived=moved)
+    assert again is not None
+    start = again.samples[0].T_world_object[:3, 3]
+    assert np.linalg.norm(start - moved[:3, 3]) < 0.01 < np.linalg.norm(start - T_true[:3, 3])  # not put back
+    np.testing.assert_allclose(again.T_world_perceived, moved)
