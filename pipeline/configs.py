@@ -681,6 +681,11 @@ class GraspClosedLoopConfig:
     max_hypotheses: Count = 0  # the first this many hypotheses of each object (0: all)
     hmm_states: Count = 3
     hmm_mix: Count = 2
+    # ICRA Table III on the calibration grasps: left-to-right HMM pairs of these structures,
+    # `icra_folds`-fold cross-validated and on one 75 / 25 split (0: no table)
+    icra_folds: Count = 10
+    icra_states: tuple[Count, ...] = (2, 3, 4, 5, 6)
+    icra_mixtures: tuple[Count, ...] = (2, 3, 4, 5)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     thresholds: AnalyticThresholds = field(default_factory=AnalyticThresholds)
     world: GraspWorldParams = field(default_factory=GraspWorldParams)
@@ -713,6 +718,11 @@ class GraspClosedLoopConfig:
                     "hmm_states", "hmm_mix"):
             if getattr(self, key) < 1:
                 raise InputError("must be at least 1", source="config", field=key)
+        if self.icra_folds == 1:
+            raise InputError("must be 0 (no table) or at least 2", source="config", field="icra_folds")
+        for key in ("icra_states", "icra_mixtures"):
+            if self.icra_folds and (not getattr(self, key) or min(getattr(self, key)) < 1):
+                raise InputError("needs values of at least 1", source="config", field=key)
         if not self.offsets or min(self.offsets) < 0:
             raise InputError("needs offsets of at least 0 m", source="config", field="offsets")
 

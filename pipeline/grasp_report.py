@@ -20,6 +20,7 @@ from stages.common.intervals import paired_difference
 from stages.grasp.splits import hierarchy_level
 
 PAPER_TABLES = PROJECT_ROOT / "datasets" / "reference" / "grasp_paper_tables.csv"
+ICRA_TABLE_III = PROJECT_ROOT / "datasets" / "reference" / "icra_table_iii.csv"  # rates and (states; mixtures) as printed
 KEYS = ("experiment", "trained_on", "classifier", "features", "samples")
 SIGNIFICANCE = 0.05  # a direction holds only when the paired test rejects a tie at this level
 
@@ -143,3 +144,26 @@ def _verdict(claim: str, ours, other) -> str:
     return (f"- {claim}: **{verdict}** ({100 * np.mean(ours):.1f} % vs {100 * np.mean(other):.1f} %, difference "
             f"{100 * test['difference']:+.1f} [{100 * test['low']:+.1f}, {100 * test['high']:+.1f}] points, "
             f"p {test['p_value']:.3g}, n = {len(np.asarray(ours))})")
+
+
+def icra_table_iii(ours: pd.DataFrame) -> str:
+    """The ICRA paper's Table III with ours beside each cell: the rate at each threshold and the
+    structure that gave it, with and without cross-validation. The paper gives each of the pair's
+    two HMMs its own structure (stable, unstable); ours share one."""
+    from pipeline.report import markdown_table
+
+    paper = pd.read_csv(ICRA_TABLE_III).set_index(["protocol", "threshold"])
+    chosen = ours[ours["chosen"]].set_index(["protocol", "threshold"])
+    rows = []
+    for threshold in sorted(set(paper.index.get_level_values("threshold"))):
+        row = {"threshold": threshold}
+        for protocol, label in (("cross_validation", "cross-validated"), ("no_cross_validation", "75/25 split")):
+            theirs = paper.loc[(protocol, threshold)]
+            mine = chosen.loc[(protocol, threshold)] if (protocol, threshold) in chosen.index else None
+            row[f"{label}: rate"] = _cell(None if mine is None else float(mine["rate"]), float(theirs["rate"]))
+            structure = [int(theirs[k]) for k in ("states_stable", "states_unstable", "mix_stable", "mix_unstable")]
+            row[f"{label}: states; mixtures"] = (
+                f"{'—' if mine is None else f'{int(mine.n_states)}; {int(mine.n_mix)}'} "
+                f"({structure[0]}, {structure[1]}; {structure[2]}, {structure[3]})")
+        rows.append(row)
+    return "**ICRA Table III** (cells: ours (paper))\n\n" + markdown_table(pd.DataFrame(rows))

@@ -129,6 +129,13 @@ def _section(name: str, argument: str | None, run_dir: Path, manifest: dict) -> 
         if not results.is_file():
             return "*(no grasp_results table)*"
         return grasp_report.directions(summary, read_table(results, "grasp_results"))
+    if name == "icra_table_iii":
+        path = run_dir / "tables" / "icra_thresholds.parquet"
+        if not path.is_file():
+            return "*(no icra_thresholds table)*"
+        from pipeline import grasp_report
+
+        return grasp_report.icra_table_iii(read_table(path, "icra_thresholds"))
     if name == "hmm_selection":
         return hmm_selection_text(manifest["config"])
     if name == "behaviour":

@@ -453,6 +453,23 @@ GRASP_SCORES = table(
     ],
 )
 
+ICRA_THRESHOLDS = table(
+    "icra_thresholds",
+    "The ICRA paper's Table III: left-to-right HMM pairs on the planner's executed grasps, judged with a margin "
+    "on the log-likelihood ratio; one row per protocol, threshold and structure tried.",
+    [
+        field("protocol", pa.string(), "", "cross_validation (10-fold) or no_cross_validation (one 75 / 25 split)"),
+        field("threshold", pa.string(), "", "th1, th2 or th3: the margin at the 25th, 50th or 75th percentile of the "
+              "training grasps' |log-likelihood ratio|"),
+        field("n_states", pa.int64(), "1", "states of each HMM"),
+        field("n_mix", pa.int64(), "1", "mixture components per state"),
+        field("rate", pa.float64(), "1", "share of test grasps recognised as their class (mean over the folds)"),
+        field("folds", pa.int64(), "1", "test splits"),
+        field("chosen", pa.bool_(), "", "the best rate of its protocol and threshold (chosen on the test data, as the "
+              "paper did)"),
+    ],
+)
+
 GRASP_LABEL_CEILING = table(
     "grasp_label_ceiling",
     "One row per object of a grasp experiment: how much of the stability label the grasp's final state "

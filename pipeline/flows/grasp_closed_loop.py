@@ -15,14 +15,15 @@ from stages.grasp.calibration import calibrate
 from stages.grasp.closed_loop import POLICIES, closed_loop_trials
 from stages.grasp.closed_loop_summary import summarise_closed_loop
 from stages.grasp.extract import extract_grasps
+from stages.grasp.icra_thresholds import icra_thresholds
 from stages.grasp.objects import object_label
 from stages.grasp.operation import rank_hypotheses
 from stages.grasp.planned import simulate_planned
 
 
 def grasp_closed_loop(ctx: RunContext, config: GraspClosedLoopConfig) -> None:
-    """simulate-planned[calibration objects] → extract-grasps → calibrate[CLASSIFIER];
-    simulate-planned[held-out objects] → simulate-planned[first/repeated];
+    """simulate-planned[calibration objects] → extract-grasps → calibrate[CLASSIFIER] and
+    icra-thresholds (ICRA Table III); simulate-planned[held-out objects] → simulate-planned[first/repeated];
     closed-loop[held-out object] (every policy) → closed-loop-summary → report."""
     executing = _executing(config)
     calibration = [ctx.submit(f"simulate-planned[{object_label(o)}/calibration]", simulate_planned,
@@ -31,7 +32,14 @@ def grasp_closed_loop(ctx: RunContext, config: GraspClosedLoopConfig) -> None:
     held_out = plan_held_out(ctx, config)
     episodes = [p for out in ctx.wait(calibration, label="simulate-planned") for p in out.values() if p.suffix == ".mcap"]
     tables = ctx.run("extract-grasps", extract_grasps, {"rerun_grasps": 0}, {"episodes": episodes})
+    table_iii = None if not config.icra_folds else ctx.submit(
+        "icra-thresholds", icra_thresholds,
+        {"features": "tactile+joints", "folds": config.icra_folds, "seed": config.seed,
+         "states": list(config.icra_states), "mixtures": list(config.icra_mixtures)},
+        {"grasp_sequences": [tables["tables/grasp_sequences.parquet"]], "grasps": [tables["tables/grasps.parquet"]]})
     operate_held_out(ctx, config, tables, held_out)
+    if table_iii is not None:
+        ctx.wait([table_iii], label="icra-thresholds")
 
 
 def plan_held_out(ctx: RunContext, config: GraspClosedLoopConfig) -> list:

@@ -13,7 +13,8 @@ from stages.common.rerun_log import summarize_rrd
 from stages.grasp.closed_loop import POLICIES
 
 TINY = ["calibration_objects=[cylinder]", "objects=[box]", "max_hypotheses=6", "calibration_repeats=2",
-        "offsets=[0.0]", "trials=2", "max_attempts=2", "repeated_grasps=2", "repeated_times=2"]
+        "offsets=[0.0]", "trials=2", "max_attempts=2", "repeated_grasps=2", "repeated_times=2", "icra_folds=2",
+        "icra_states=[2]", "icra_mixtures=[1]"]
 
 
 def test_the_closed_loop_flow_calibrates_judges_and_tries_every_policy_on_the_held_out_object(tmp_path):
@@ -39,8 +40,10 @@ def test_the_closed_loop_flow_calibrates_judges_and_tries_every_policy_on_the_he
     frames = [p for p in entities if p.startswith("/world/box/hypotheses/") and p.endswith("/approach")]
     assert len(frames) == 6, "every hypothesis drawn as a gripper frame with its approach"
     assert {"/world/box/boxes/0", "/world/box/mesh"} <= entities
+    table_iii = pd.read_parquet(out / "tables" / "icra_thresholds.parquet")
+    assert len(table_iii) == 2 * 3 and table_iii["chosen"].all()  # one structure tried: chosen everywhere
     report = (out / "report.md").read_text()
-    assert "ICRA Table I" in report and "| box | open_loop |" in report
+    assert "ICRA Table I" in report and "| box | open_loop |" in report and "**ICRA Table III**" in report
     assert json.loads((out / "manifest.json").read_text())["flow"] == "grasp-closed-loop"
 
 
