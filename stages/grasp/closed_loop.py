@@ -32,8 +32,10 @@ from stages.grasp.strategies import offset_pose
 from stages.grasp.world import GraspWorld
 
 POLICIES = {"open_loop": None, "assess_hmm": ("hmm_lr", "tactile+joints"),
-            "assess_oneshot": ("adaboost", "tactile+joints"), "assess_klr": ("klr", "tactile+pose")}
-"""Policy name → the classifier and feature set it asks (None: it asks nothing)."""
+            "assess_oneshot": ("adaboost", "tactile+joints"), "assess_klr": ("klr", "tactile")}
+"""Policy name → the classifier and feature set it asks (None: it asks nothing). KLR judges touch
+alone: the tested objects are held out from calibration, and its pose kernel compares grasps of
+one object only (the IROS paper: pose does not carry across objects)."""
 
 
 def closed_loop_trials(out_dir: Path, inputs: dict, *, object: str, policies: list[str], trials: int,
@@ -90,7 +92,7 @@ def closed_loop_trials(out_dir: Path, inputs: dict, *, object: str, policies: li
                 judge = judges[policy]
                 log_odds = None if judge is None else (
                     lambda episode: judge(held_grasp(episode.samples, episode.T_world_perceived,
-                                                     episode.plan.angle_to_gravity())))
+                                                     episode.plan.angle_to_gravity(), object)))
                 result = operate(ranked, attempt, log_odds, max_attempts)
                 seconds = time.perf_counter() - started
                 rows.append({"policy": policy, "object": object, "trial": trial, "attempts": result.attempts,

@@ -9,6 +9,8 @@ Normalisation is the classifiers' own business (fitted on the training fold), no
 
 from __future__ import annotations
 
+import zlib
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,13 +60,14 @@ class GraspData:
         return [sequence[:, columns] for sequence in self.sequences]
 
     def touch_and_pose(self) -> np.ndarray:
-        """(N, 44) the IROS paper's percept per grasp, in `klr.KLR_COLUMNS` order: the moments at
-        the static state, the gripper pose in the object frame, the approach angle to gravity."""
+        """(N, 45) the IROS paper's percept per grasp, in `klr.KLR_COLUMNS` order: the moments at
+        the static state, the gripper pose in the object frame, the approach angle to gravity, and
+        which object it is (`object_code`, so that poses are compared within an object only)."""
         missing = [column for column in POSE_COLUMNS + ("approach_angle",) if column not in self.grasps.columns]
         if missing:
             raise InputError(f"the grasps table lacks column '{missing[0]}'", source="tables", field=missing[0])
         pose = self.grasps[list(POSE_COLUMNS) + ["approach_angle"]].to_numpy(dtype=float)
-        return np.hstack([self.final("tactile"), pose])
+        return np.hstack([self.final("tactile"), pose, object_codes(self.grasps["object"])[:, None]])
 
     def subset(self, mask: np.ndarray) -> GraspData:
         """The grasps where `mask` is true, in order."""
@@ -97,6 +100,12 @@ def grasp_data(sequences: pd.DataFrame, grasps: pd.DataFrame, source: str = "tab
                              field="grasp_sequences")
         series.append(values[groups[grasp]])
     return GraspData(grasps.reset_index(drop=True), series)
+
+
+def object_codes(objects) -> np.ndarray:
+    """(N,) a number per object name, the same in every run (CRC-32), so that a classifier can tell
+    grasps of one object from another's."""
+    return np.array([float(zlib.crc32(str(name).encode())) for name in objects])
 
 
 def held_grasp(samples: list, T_world_object: np.ndarray, approach_angle: float, object: str = "",

@@ -7,12 +7,15 @@ p(stable | x) = σ(Σ_i v_i K(x_i, x)) with K = K_t · K_g · K_a:
   von Mises–Fisher kernels on its orientation quaternion, cosh(κ o₁·o₂), so that o and −o (the
   same rotation) agree; κ makes a 20° turn cost what one standard deviation does, and the kernel
   is scaled to 1 at equal orientations;
-* K_a, a Gaussian on the angle between approach and gravity (σ_a).
+* K_a, a Gaussian on the angle between approach and gravity (σ_a);
+K_g and K_a are zero between grasps of different objects: a gripper pose means something only in
+its own object's frame (the IROS paper: pose cannot be shared across objects).
 The weights minimise −Σ log p(y_i | x_i) + c vᵀKv (Eq. 4) by Newton's method. `features` picks
 the kernel: `tactile` (K_t), `pose` (K_g K_a) or `both`.
 
 Inputs are rows of `KLR_COLUMNS` (`GraspData.touch_and_pose`): the 36 moments, the gripper pose
-in the object frame (x, y, z, qx, qy, qz, qw) and the approach angle; or, for the tactile kernel
+in the object frame (x, y, z, qx, qy, qz, qw), the approach angle and the object's code
+(`object_code`); or, for the tactile kernel
 alone, any number of tactile values (`tactile_columns`), as a real hand's electrodes give.
 """
 
@@ -28,12 +31,13 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from stages.grasp.features import MOMENT_COLUMNS, POSE_COLUMNS
 
-KLR_COLUMNS = (*MOMENT_COLUMNS, *POSE_COLUMNS, "approach_angle")
+KLR_COLUMNS = (*MOMENT_COLUMNS, *POSE_COLUMNS, "approach_angle", "object_code")
 KERNELS = ("tactile", "pose", "both")
 _TACTILE = slice(0, len(MOMENT_COLUMNS))
 _POSITION = slice(len(MOMENT_COLUMNS), len(MOMENT_COLUMNS) + 3)
 _ORIENTATION = slice(len(MOMENT_COLUMNS) + 3, len(MOMENT_COLUMNS) + 7)
 _ANGLE = len(MOMENT_COLUMNS) + 7
+_OBJECT = len(MOMENT_COLUMNS) + 8
 
 
 def orientation_concentration(deviation_deg: float) -> float:
@@ -134,6 +138,7 @@ class KernelLogisticRegression(ClassifierMixin, BaseEstimator):
             K *= orientation_kernel(_unit(A[:, _ORIENTATION]), _unit(B[:, _ORIENTATION]),
                                     orientation_concentration(self.orientation_deg))
             K *= _gaussian(A[:, [_ANGLE]], B[:, [_ANGLE]], self.sigma_a)
+            K *= A[:, [_OBJECT]] == B[:, _OBJECT][None, :]
         return K
 
 

@@ -35,7 +35,7 @@ def test_the_closed_loop_flow_calibrates_judges_and_tries_every_policy_on_the_he
     assert set(summary["object"]) == {"box", "all"}
     assert sorted(p.name for p in (out / "models").glob("*.joblib")) == [
         "stability-adaboost-tactile_joints.joblib", "stability-hmm_lr-tactile_joints.joblib",
-        "stability-klr-tactile_pose.joblib"]
+        "stability-klr-tactile.joblib"]
     entities = summarize_rrd(out / "rerun" / "closed_loop.rrd").entity_paths
     frames = [p for p in entities if p.startswith("/world/box/hypotheses/") and p.endswith("/approach")]
     assert len(frames) == 6, "every hypothesis drawn as a gripper frame with its approach"

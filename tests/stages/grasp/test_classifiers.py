@@ -181,6 +181,18 @@ def test_klr_learns_stability_from_touch_from_pose_and_from_both(features):
     assert clone(model).get_params() == model.get_params()
 
 
+def test_a_pose_says_nothing_about_a_grasp_of_another_object():
+    X, y = percepts()
+    other = X.copy()
+    other[:, 44] = 1.0  # the same grasps, but of another object
+    for features in ("pose", "both"):
+        model = KernelLogisticRegression(features=features).fit(X, y)
+        assert np.all(model.decision_function(other) == 0.0)  # no support: undecided
+        assert np.abs(model.decision_function(X)).min() > 0.0
+    touch = KernelLogisticRegression(features="tactile").fit(X, y)
+    np.testing.assert_allclose(touch.decision_function(other), touch.decision_function(X))
+
+
 def test_the_equal_error_rate_balances_false_positives_and_negatives():
     assert equal_error_rate(np.array([0, 0, 1, 1]), np.array([0.1, 0.2, 0.8, 0.9])) == 0.0
     assert equal_error_rate(np.array([0, 0, 1, 1]), np.array([0.9, 0.8, 0.2, 0.1])) == 1.0

@@ -63,7 +63,7 @@ def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_pat
     extract_grasps(tmp_path, {"episodes": [path]}, rerun_grasps=0)
     recorded = grasp_data(pd.read_parquet(tmp_path / "tables" / "grasp_sequences.parquet"),
                           pd.read_parquet(tmp_path / "tables" / "grasps.parquet"))
-    held = held_grasp(episode.samples, episode.T_world_perceived, episode.plan.angle_to_gravity())
+    held = held_grasp(episode.samples, episode.T_world_perceived, episode.plan.angle_to_gravity(), "cylinder")
     assert np.allclose(held.sequences[0], recorded.sequences[0])
     assert np.allclose(held.touch_and_pose(), recorded.touch_and_pose(), atol=1e-9)
 
