@@ -155,15 +155,17 @@ def icra_table_iii(ours: pd.DataFrame) -> str:
     paper = pd.read_csv(ICRA_TABLE_III).set_index(["protocol", "threshold"])
     chosen = ours[ours["chosen"]].set_index(["protocol", "threshold"])
     rows = []
-    for threshold in sorted(set(paper.index.get_level_values("threshold"))):
+    for threshold in sorted(set(chosen.index.get_level_values("threshold")) | set(paper.index.get_level_values(
+            "threshold"))):
         row = {"threshold": threshold}
         for protocol, label in (("cross_validation", "cross-validated"), ("no_cross_validation", "75/25 split")):
-            theirs = paper.loc[(protocol, threshold)]
+            theirs = paper.loc[(protocol, threshold)] if (protocol, threshold) in paper.index else None
             mine = chosen.loc[(protocol, threshold)] if (protocol, threshold) in chosen.index else None
-            row[f"{label}: rate"] = _cell(None if mine is None else float(mine["rate"]), float(theirs["rate"]))
-            structure = [int(theirs[k]) for k in ("states_stable", "states_unstable", "mix_stable", "mix_unstable")]
+            row[f"{label}: rate"] = _cell(None if mine is None else float(mine["rate"]),
+                                          None if theirs is None else float(theirs["rate"]))
+            structure = "—" if theirs is None else "{}, {}; {}, {}".format(*(int(theirs[k]) for k in (
+                "states_stable", "states_unstable", "mix_stable", "mix_unstable")))
             row[f"{label}: states; mixtures"] = (
-                f"{'—' if mine is None else f'{int(mine.n_states)}; {int(mine.n_mix)}'} "
-                f"({structure[0]}, {structure[1]}; {structure[2]}, {structure[3]})")
+                f"{'—' if mine is None else f'{int(mine.n_states)}; {int(mine.n_mix)}'} ({structure})")
         rows.append(row)
     return "**ICRA Table III** (cells: ours (paper))\n\n" + markdown_table(pd.DataFrame(rows))

@@ -460,7 +460,7 @@ ICRA_THRESHOLDS = table(
     [
         field("protocol", pa.string(), "", "cross_validation (10-fold) or no_cross_validation (one 75 / 25 split)"),
         field("threshold", pa.string(), "", "th1, th2 or th3: the margin at the 25th, 50th or 75th percentile of the "
-              "training grasps' |log-likelihood ratio|"),
+              "training grasps' |log-likelihood ratio|; th0: no margin (maximum likelihood)"),
         field("n_states", pa.int64(), "1", "states of each HMM"),
         field("n_mix", pa.int64(), "1", "mixture components per state"),
         field("rate", pa.float64(), "1", "share of test grasps recognised as their class (mean over the folds)"),

@@ -6,7 +6,8 @@ with |r| ≤ th is recognised as neither and counts as an error. It reports the 
 thresholds (the lowest th_1, the middle th_2, the largest th_3), each with the states and mixtures
 that gave the best rate, with 10-fold cross-validation (the best parameters over all folds) and
 without (one 75 / 25 split). The paper does not print its thresholds; ours are the quartiles of
-|r| over each fitted pair's own training grasps, so they scale with the data as the paper's did.
+|r| over each fitted pair's own training grasps, so they scale with the data as the paper's did;
+`th0`, no margin at all, shows what the pair does by maximum likelihood alone.
 
 As in the paper, the parameters are chosen by the rates on the test data ("how good the
 classification could be"), so these rates lean optimistic; the grasp experiments' nested
@@ -27,8 +28,9 @@ from stages.grasp.evaluate import CLASSIFIERS
 from stages.grasp.experiments import load_grasps
 from stages.grasp.features import GraspData
 
-THRESHOLDS = {"th1": 0.25, "th2": 0.5, "th3": 0.75}
-"""Each threshold as the quantile of the training grasps' |r| it is set to."""
+THRESHOLDS = {"th0": None, "th1": 0.25, "th2": 0.5, "th3": 0.75}
+"""Each threshold as the quantile of the training grasps' |r| it is set to; `th0` is no margin
+(plain maximum likelihood), for comparison."""
 
 
 def margin_rate(stable: np.ndarray, ratios: np.ndarray, threshold: float) -> float:
@@ -44,7 +46,7 @@ def pair_rates(train: GraspData, test: GraspData, features: str, n_states: int, 
     estimator.fit(inputs(train), train.labels)
     on_train = np.abs(estimator.decision_function(inputs(train)))
     ratios = estimator.decision_function(inputs(test))
-    return {name: margin_rate(test.labels == 1, ratios, float(np.quantile(on_train, q)))
+    return {name: margin_rate(test.labels == 1, ratios, 0.0 if q is None else float(np.quantile(on_train, q)))
             for name, q in THRESHOLDS.items()}
 
 

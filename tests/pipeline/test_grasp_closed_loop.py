@@ -41,7 +41,7 @@ def test_the_closed_loop_flow_calibrates_judges_and_tries_every_policy_on_the_he
     assert len(frames) == 6, "every hypothesis drawn as a gripper frame with its approach"
     assert {"/world/box/boxes/0", "/world/box/mesh"} <= entities
     table_iii = pd.read_parquet(out / "tables" / "icra_thresholds.parquet")
-    assert len(table_iii) == 2 * 3 and table_iii["chosen"].all()  # one structure tried: chosen everywhere
+    assert len(table_iii) == 2 * 4 and table_iii["chosen"].all()  # one structure tried: chosen everywhere
     report = (out / "report.md").read_text()
     assert "ICRA Table I" in report and "| box | open_loop |" in report and "**ICRA Table III**" in report
     assert json.loads((out / "manifest.json").read_text())["flow"] == "grasp-closed-loop"

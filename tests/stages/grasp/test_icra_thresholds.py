@@ -18,13 +18,13 @@ def test_a_grasp_inside_the_margin_is_recognised_as_neither_class():
 def test_table_iii_has_each_threshold_per_protocol_its_best_structure_and_falls_with_the_margin():
     data = synthetic(n=40)
     table = threshold_table(data, "tactile", folds=2, seed=0, states=[2], mixtures=[1, 2])
-    assert len(table) == 2 * 3 * 2
+    assert len(table) == 2 * 4 * 2
     chosen = table[table["chosen"]]
     assert sorted(zip(chosen["protocol"], chosen["threshold"])) == [
-        (p, t) for p in ("cross_validation", "no_cross_validation") for t in ("th1", "th2", "th3")]
+        (p, t) for p in ("cross_validation", "no_cross_validation") for t in ("th0", "th1", "th2", "th3")]
     for _, rows in table.groupby(["protocol", "n_states", "n_mix"]):
         rates = rows.set_index("threshold")["rate"]
-        assert rates["th1"] >= rates["th2"] >= rates["th3"]  # a wider margin recognises fewer
+        assert rates["th0"] >= rates["th1"] >= rates["th2"] >= rates["th3"]  # a wider margin recognises fewer
     assert chosen["rate"].max() > 0.5
     text = icra_table_iii(table)
     assert "87.2" in text and "(6, 3; 3, 5)" in text  # the paper's th1 with cross-validation, beside ours
