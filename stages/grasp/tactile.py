@@ -1,4 +1,4 @@
-"""The tactile array sensor model of the TRO paper (Eqs. 11, 12): point contacts to texel images.
+"""The tactile array sensor model of the TRO paper (Eqs. 11, 12): point forces to texel images.
 
 RobWorkSim's model, written here by hand because no library has it: each point force f at (a, b)
 on a pad deforms the surface by h(x, y) = (f · n) max(−β + α / (1 + x² + y²), 0), with (x, y) the
@@ -92,12 +92,6 @@ def ideal_image(shape: PadShape, points: np.ndarray, normal_forces: np.ndarray, 
     h = deformation(x[:, :, None], y[:, None, :], normal_forces[:, None, None], params).sum(axis=0)
     cell_mm2 = (shape.pitch * 1000.0 / s) ** 2
     return h.reshape(shape.rows, s, shape.cols, s).sum(axis=(1, 3)) * cell_mm2
-
-
-def pad_image(shape: PadShape, points: np.ndarray, normal_forces: np.ndarray, params: TactileParams,
-              rng: np.random.Generator | None = None) -> np.ndarray:
-    """(rows, cols) uint16 readings of point contacts: the ideal image as `reading` turns it."""
-    return reading(ideal_image(shape, points, normal_forces, params), params, rng)
 
 
 def texel_centres(shape: PadShape) -> np.ndarray:

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from stages.grasp.moments import image_moments
-from stages.grasp.tactile import DISTAL, PROXIMAL, TactileParams, deformation, ideal_image, pad_image
+from stages.grasp.tactile import (DISTAL, PROXIMAL, TactileParams, deformation, ideal_image, reading, texel_centres,
+                                  texel_response)
 
 PARAMS = TactileParams()
 
@@ -37,15 +38,19 @@ def test_two_forces_sum_linearly_and_only_the_normal_component_counts():
     assert not ideal_image(DISTAL, a, [-1.0], PARAMS).any()  # pulling reads nothing
 
 
+def read_points(shape, points, forces, params, rng=None):
+    return reading(ideal_image(shape, points, forces, params), params, rng)
+
+
 def test_readings_are_noisy_saturated_whole_numbers_of_the_stated_shape():
     rng = np.random.default_rng(0)
-    image = pad_image(PROXIMAL, [[0.02, 0.01]], [100.0], PARAMS, rng)
+    image = read_points(PROXIMAL, [[0.02, 0.01]], [100.0], PARAMS, rng)
     assert image.shape == (14, 6) and image.dtype == np.uint16
     assert image.max() == PARAMS.saturation
-    quiet = pad_image(DISTAL, np.zeros((0, 2)), np.zeros(0), PARAMS, rng)
+    quiet = read_points(DISTAL, np.zeros((0, 2)), np.zeros(0), PARAMS, rng)
     assert quiet.shape == (13, 6) and 0 < quiet.max() < 6 * PARAMS.noise
-    assert pad_image(DISTAL, [[0.02, 0.01]], [1.0], PARAMS, np.random.default_rng(1)).tolist() == \
-        pad_image(DISTAL, [[0.02, 0.01]], [1.0], PARAMS, np.random.default_rng(1)).tolist()
+    assert read_points(DISTAL, [[0.02, 0.01]], [1.0], PARAMS, np.random.default_rng(1)).tolist() == \
+        read_points(DISTAL, [[0.02, 0.01]], [1.0], PARAMS, np.random.default_rng(1)).tolist()
 
 
 def test_moments_match_opencv_and_locate_the_press():
@@ -58,3 +63,9 @@ def test_moments_match_opencv_and_locate_the_press():
     assert centre_row == pytest.approx(0.024 / 0.0034 - 0.5, abs=0.1)
     assert centre_col == pytest.approx(0.007 / 0.0034 - 0.5, abs=0.1)
     assert image_moments(np.stack([image, 2 * image])).shape == (2, 6)
+
+
+def test_the_texel_response_is_eq_11_of_a_force_at_each_texel_centre():
+    forces = np.random.default_rng(2).uniform(0.0, 2.0, size=PROXIMAL.rows * PROXIMAL.cols)
+    mapped = (texel_response(PROXIMAL, PARAMS) @ forces).reshape(PROXIMAL.rows, PROXIMAL.cols)
+    np.testing.assert_allclose(mapped, ideal_image(PROXIMAL, texel_centres(PROXIMAL), forces, PARAMS), rtol=1e-12)
