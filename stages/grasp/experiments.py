@@ -71,8 +71,9 @@ def select_hmm(out_dir: Path, inputs: dict, *, topology: str, features: str, see
     path = out_dir / "parts" / f"hmm_structure-{topology}-{features.replace('+', '_')}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     with AtomicFile(path) as out:
-        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "grasps": min(len(data.labels), 2 * per_class),
-                                   "tried": rows}, indent=1).encode())
+        drawn = int(np.minimum(np.bincount(data.labels, minlength=2), per_class).sum())
+        out.file.write(json.dumps({"n_states": states, "n_mix": mixtures, "grasps": drawn, "tried": rows},
+                                  indent=1).encode())
     return {"states": states, "mixtures": mixtures}
 
 

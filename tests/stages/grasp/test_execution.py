@@ -44,14 +44,19 @@ def test_a_planned_top_grasp_of_a_cylinder_is_force_closure_and_an_exact_executi
     assert np.allclose(exact.T_world_hand[:3, 3], nominal.T_world_hand[:3, 3], atol=2e-3)
 
 
+def _cylinder_off_its_perceived_pose():
+    """The cylinder, where the robot perceives it, its first side hypothesis, and its true pose 1.3 cm off."""
+    cylinder = grasp_object("cylinder")
+    T = resting_pose(cylinder, "standing")
+    T_true = T.copy()
+    T_true[:2, 3] += (0.01, -0.008)
+    return cylinder, T, plan_hypotheses(object_boxes(cylinder), T)[0], T_true
+
+
 def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_path):
     """The percept the closed loop asks about is the one calibration learnt from: both relative to
     where the robot perceived the object, not to its true pose."""
-    cylinder = grasp_object("cylinder")
-    T = resting_pose(cylinder, "standing")
-    side = plan_hypotheses(object_boxes(cylinder), T)[0]
-    T_true = T.copy()
-    T_true[:2, 3] += (0.01, -0.008)
+    cylinder, T, side, T_true = _cylinder_off_its_perceived_pose()
     with GraspWorld(cylinder) as world:
         episode = executed_grasp(world, side, T_true, np.random.default_rng(3), T_perceived=T)
     path = tmp_path / "episodes" / "grasps-cylinder-planner-00.mcap"
@@ -69,11 +74,7 @@ def test_a_held_grasp_is_seen_as_its_recording_would_be_after_extraction(tmp_pat
 
 
 def test_a_rejected_grasp_leaves_the_object_where_the_attempt_left_it():
-    cylinder = grasp_object("cylinder")
-    T = resting_pose(cylinder, "standing")
-    side = plan_hypotheses(object_boxes(cylinder), T)[0]
-    T_true = T.copy()
-    T_true[:2, 3] += (0.01, -0.008)
+    cylinder, T, side, T_true = _cylinder_off_its_perceived_pose()
     with GraspWorld(cylinder) as world:
         first = executed_grasp(world, side, T_true, np.random.default_rng(3), T_perceived=T)
         assert first is not None
